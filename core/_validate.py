@@ -1,0 +1,31 @@
+"""Edge validation shared by core's public functions."""
+
+import numpy as np
+
+from .errors import InputError
+
+
+def as_points(a, dim, name, min_count=1):
+    """Return ``a`` as a float64 (..., N, dim) array or raise InputError quoting it."""
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim < 2 or arr.shape[-1] != dim:
+        raise InputError(f"{name} must have shape (..., N, {dim}); got shape {arr.shape}")
+    if arr.shape[-2] < min_count:
+        raise InputError(f"{name} needs at least {min_count} points; got {arr.shape[-2]}")
+    finite(arr, name)
+    return arr
+
+
+def finite(arr, name):
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        raise InputError(f"{name} contains NaN or inf (first at index {tuple(int(i) for i in idx)})")
+    return arr
+
+
+def as_vector(a, length, name):
+    arr = np.asarray(a, dtype=float)
+    if arr.shape[-1:] != (length,):
+        raise InputError(f"{name} must have shape (..., {length}); got shape {arr.shape}")
+    return finite(arr, name)

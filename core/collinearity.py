@@ -1,0 +1,82 @@
+"""The collinearity equations, both directions.
+
+Slides "Collinearity Equations":
+    [x_a - xp, y_a - yp, -c]^T = lambda R^T (X_A - X0),  lambda > 0
+    x_a = xp - c [r11 dX + r21 dY + r31 dZ] / [r13 dX + r23 dY + r33 dZ]
+    y_a = yp - c [r12 dX + r22 dY + r32 dZ] / [r13 dX + r23 dY + r33 dZ]
+
+In the DLT's general form (affine comparator folded in, slides "Collinearity -> DLT")
+with v = R^T (X - X0) (image frame):
+    x = xp + (-cx v_x - alpha cx v_y) / v_z,   y = yp - cy v_y / v_z
+i.e. [x, y, 1]^T ~ K v. With cx = cy = c and alpha = 0 this is the equation above.
+A point is in front of the camera when v_z < 0; points behind are flagged, never
+projected (``project`` returns NaN there with in_front False; ``ground_to_image``
+raises). Frames and units: ``dltlab.core``.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ._validate import as_points
+from .errors import InputError
+from .params import Eop, Iop
+
+
+class Projection(NamedTuple):
+    xy: np.ndarray        # (N, 2) image units; NaN where in_front is False
+    in_front: np.ndarray  # (N,) bool
+
+
+def camera_frame_vectors(XYZ, eop: Eop):
+    """v = R^T (X - X0) for ground points (N, 3): image-frame vectors (N, 3)."""
+    XYZ = as_points(XYZ, 3, "ground points")
+    return (XYZ - eop.centre) @ eop.R_image_to_ground
+
+
+def project(XYZ, iop: Iop, eop: Eop) -> Projection:
+    """Ground points (N, 3) to image coordinates (N, 2), flagging points behind."""
+    v = camera_frame_vectors(XYZ, eop)
+    in_front = v[:, 2] < 0
+    vz = np.where(in_front, v[:, 2], np.nan)
+    xy = np.empty((len(v), 2))
+    xy[:, 0] = iop.xp + (-iop.cx * v[:, 0] - iop.alpha * iop.cx * v[:, 1]) / vz
+    xy[:, 1] = iop.yp - iop.cy * v[:, 1] / vz
+    return Projection(xy, in_front)
+
+
+def ground_to_image(XYZ, iop: Iop, eop: Eop):
+    """Ground points (N, 3) to image coordinates (N, 2); raises if any is behind the camera."""
+    proj = project(XYZ, iop, eop)
+    if not proj.in_front.all():
+        bad = np.flatnonzero(~proj.in_front)
+        raise InputError(f"{len(bad)} point(s) behind the camera (indices {bad[:10].tolist()})")
+    return proj.xy
+
+
+def image_to_ground_ray(xy, iop: Iop, eop: Eop):
+    """Image points (N, 2) to ground rays: (origin (3,), unit directions (N, 3)).
+
+    d = -R K^-1 [x, y, 1]^T, normalised; the sign makes R^T d point down -z (forwards).
+    """
+    xy = as_points(xy, 2, "image points")
+    h = np.column_stack([xy, np.ones(len(xy))])
+    d = -(np.linalg.solve(iop.K, h.T).T) @ eop.R_image_to_ground.T
+    return eop.centre, d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def intersect_plane(xy, iop: Iop, eop: Eop, Z_h):
+    """Intersect the rays of image points (N, 2) with the ground plane Z = Z_h: (N, 3).
+
+    Raises InputError for a ray parallel to the plane or meeting it behind the camera.
+    """
+    origin, d = image_to_ground_ray(xy, iop, eop)
+    dz = d[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (Z_h - origin[2]) / dz
+    bad = ~(np.isfinite(t) & (t > 0))
+    if bad.any():
+        raise InputError(
+            f"{int(bad.sum())} ray(s) do not meet the plane Z = {Z_h} in front of the camera "
+            f"(indices {np.flatnonzero(bad)[:10].tolist()})")
+    return origin + t[:, None] * d

@@ -1,0 +1,244 @@
+"""IOP and EOP from the DLT: every method of the slides, each its own function.
+
+All functions take L1..L11 as (..., 11) (L12 = 1) and return a ``Decomposition`` whose
+fields carry the same leading axes. K is the slides' calibration matrix
+[[-cx, -alpha cx, xp], [0, -cy, yp], [0, 0, 1]] (cx, cy > 0), R the image-to-ground
+rotation with det +1, X0 the perspective centre. Every method returns a proper rotation;
+a DLT for which none exists (a mirrored camera) raises ReflectionError.
+
+Approach 1, closed form (slides "DLT -> IOP & EOP, Approach #1"):
+    X0 = -D^-1 [L4, L8, 1]^T                                  (no sign ambiguity)
+    lambda^2 = L9^2 + L10^2 + L11^2                            ((D D^T)_33)
+    xp = (L1 L9 + L2 L10 + L3 L11) / lambda^2                  ((D D^T)_31)
+    yp = (L5 L9 + L6 L10 + L7 L11) / lambda^2                  ((D D^T)_32)
+    cy = [(L5^2 + L6^2 + L7^2) / lambda^2 - yp^2]^0.5          ((D D^T)_22)
+    alpha cx = [(L1 L5 + L2 L6 + L3 L7) / lambda^2 - xp yp] / cy   ((D D^T)_12)
+    cx = [(L1^2 + L2^2 + L3^2) / lambda^2 - (alpha cx)^2 - xp^2]^0.5   ((D D^T)_11)
+    R = lambda D^-1 K,  sin phi = r13 = L9 / lambda, tan omega = -L10 / L11, ...
+  (The slide for cy prints the radicand as (L5^2+L6^2+L7^2) / ((L9^2+L10^2+L11^2) - yp^2);
+  the (D D^T)_22 relation it comes from gives the form above, which is what reproduces
+  the printed tables.)
+
+The sign of lambda. D D^T fixes only lambda^2. Rules (``sign_rule``):
+  "origin"  the slides': the ground origin is visible, so L12 = 1 = -lambda r3.X0 with
+            r3.X0 < 0 gives lambda < 0.
+  "depth"   without that assumption: for every control point the DLT denominator
+            w = L9 X + L10 Y + L11 Z + 1 equals lambda r3.(X - X0), and r3.(X - X0) < 0 for
+            a point in front of the camera, so sign(lambda) = -sign(w). Needs the points;
+            mixed signs raise InputError.
+  "det"     no points needed: det D = lambda^3 det K det R^T with det K = cx cy > 0 and
+            det R = +1, so sign(lambda) = sign(det D). This is the rule that makes R proper.
+  Default: "depth" when control points are given, else "det". Whichever rule is used,
+  a result whose R is a reflection raises ReflectionError naming the rule.
+
+Approach 2, matrix factorization (slides "Factorization #1 / #2"):
+  #1, Cholesky of N = D D^T, is wrong: Cholesky gives a lower-triangular factor G with
+      G G^T = N, but lambda K is upper triangular (``naive_cholesky_factor`` shows it).
+  #2, lambda K = [CHO(N^-1)]^-1: with N^-1 = M^T M (M upper triangular, positive
+      diagonal), N = M^-1 M^-T, so M^-1 is an upper-triangular factor of N, but only up
+      to a diagonal sign matrix S (N = (M^-1 S)(M^-1 S)^T): the raw factor has a positive
+      diagonal. The slides normalise it by its (3,3) element and use R = lambda D^-1 K with
+      lambda > 0: K has +cx, +cy and R = R_true diag(1, 1, -1), det R = -1, a reflection
+      (the printed "Factorization #2" rotation matrices). ``decompose_factorization``
+      keeps that raw result in ``K_raw``/``R_raw`` and corrects it: lambda K = M^-1 S with
+      S = sign(lambda) diag(-1, -1, 1), i.e. K = K_raw diag(-1, -1, 1), lambda by the sign
+      rule, R = lambda D^-1 K.
+RQ decomposition: D = U Q (U upper triangular, Q orthogonal), computed from numpy's QR of
+  the row-reversed transpose; lambda K = U S and R^T = S Q with the S that gives K the
+  slides' signs.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validate import finite
+from .dlt import _inv3, dlt_matrix
+from .errors import InputError, ReflectionError
+from .rotation import opk_from_rotation
+
+SIGN_RULES = ("origin", "depth", "det")
+METHODS = ("closed_form", "factorization", "rq")
+
+
+@dataclass
+class Decomposition:
+    method: str
+    sign_rule: str
+    lam: np.ndarray        # (...,) the DLT's scale lambda (L12 = 1)
+    K: np.ndarray          # (..., 3, 3) slides' calibration matrix
+    R: np.ndarray          # (..., 3, 3) image to ground, det +1
+    X0: np.ndarray         # (..., 3) perspective centre, ground units
+    K_raw: np.ndarray = None   # factorization only: the slides' printed K (positive diagonal)
+    R_raw: np.ndarray = None   # factorization only: the slides' printed R (det -1)
+
+    @property
+    def xp(self):
+        return self.K[..., 0, 2]
+
+    @property
+    def yp(self):
+        return self.K[..., 1, 2]
+
+    @property
+    def cx(self):
+        return -self.K[..., 0, 0]
+
+    @property
+    def cy(self):
+        return -self.K[..., 1, 1]
+
+    @property
+    def alpha(self):
+        return -self.K[..., 0, 1] / self.cx
+
+    def angles_rad(self):
+        """(omega, phi, kappa) in radians."""
+        return opk_from_rotation(self.R)
+
+    def iop(self):
+        from .params import Iop
+        return Iop(float(self.xp), float(self.yp), float(self.cx), float(self.cy), float(self.alpha))
+
+    def eop(self):
+        from .params import Eop
+        w, p, k = self.angles_rad()
+        return Eop(*(float(v) for v in self.X0), float(w), float(p), float(k))
+
+
+def _split(L):
+    P = dlt_matrix(L)
+    D = P[..., :, :3]
+    return P, D
+
+
+def perspective_centre(L):
+    """X0 = -D^-1 [L4, L8, L12]^T, (..., 3)."""
+    P, D = _split(L)
+    return -np.einsum("...ij,...j->...i", _inv_checked(D), P[..., :, 3])
+
+
+def _inv_checked(D):
+    det = np.linalg.det(D)
+    scale = np.abs(D).max(axis=(-1, -2)) ** 3
+    if np.any(np.abs(det) <= 1e-14 * scale):
+        raise InputError("D = [[L1 L2 L3] [L5 L6 L7] [L9 L10 L11]] is singular: not a camera")
+    return _inv3(D)
+
+
+def lambda_sign(L, sign_rule=None, XYZ=None):
+    """sign(lambda) (...,) by the chosen rule (module docstring). Returns (sign, rule)."""
+    P, D = _split(L)
+    if sign_rule is None:
+        sign_rule = "depth" if XYZ is not None else "det"
+    if sign_rule not in SIGN_RULES:
+        raise InputError(f"unknown sign rule {sign_rule!r}; choose one of {SIGN_RULES}")
+    if sign_rule == "origin":
+        return -np.ones(D.shape[:-2]), sign_rule
+    if sign_rule == "det":
+        return np.sign(np.linalg.det(D)), sign_rule
+    if XYZ is None:
+        raise InputError("the 'depth' sign rule needs the control points")
+    XYZ = finite(np.asarray(XYZ, dtype=float), "control points")
+    w = np.einsum("...nj,...j->...n", XYZ, P[..., 2, :3]) + P[..., None, 2, 3]
+    pos, neg = (w > 0).all(axis=-1), (w < 0).all(axis=-1)
+    if not np.all(pos | neg):
+        raise InputError("control points lie on both sides of the camera's principal plane "
+                         "(DLT denominators of both signs): no camera sees them all")
+    return np.where(pos, -1.0, 1.0), sign_rule
+
+
+def _finish(method, rule, lam, K, D, X0, **raw):
+    R = lam[..., None, None] * (_inv3(D) @ K)
+    det = np.linalg.det(R)
+    if np.any(det < 0):
+        hint = (" (the 'origin' rule assumes the ground origin is in front of the camera)"
+                if rule == "origin" else " (mirrored ground or image axes?)")
+        raise ReflectionError(f"{method} with sign rule '{rule}' gives a reflection, det R = "
+                              f"{float(np.min(det)):.6f}: no proper rotation fits this DLT{hint}")
+    return Decomposition(method, rule, lam, K, R, X0, **raw)
+
+
+def _sqrt_checked(v, what):
+    if np.any(~(v > 0)):
+        raise InputError(f"this DLT is not a camera: {what} = {float(np.min(v)):.6g} is not > 0")
+    return np.sqrt(v)
+
+
+def decompose_closed_form(L, sign_rule=None, XYZ=None) -> Decomposition:
+    """Approach 1 of the slides (module docstring)."""
+    P, D = _split(L)
+    X0 = perspective_centre(L)
+    l1, l2, l3 = D[..., 0, :], D[..., 1, :], D[..., 2, :]
+    lam2 = (l3 * l3).sum(-1)
+    xp = (l1 * l3).sum(-1) / lam2
+    yp = (l2 * l3).sum(-1) / lam2
+    cy = _sqrt_checked((l2 * l2).sum(-1) / lam2 - yp ** 2, "(L5^2+L6^2+L7^2)/lambda^2 - yp^2")
+    acx = ((l1 * l2).sum(-1) / lam2 - xp * yp) / cy
+    cx = _sqrt_checked((l1 * l1).sum(-1) / lam2 - acx ** 2 - xp ** 2,
+                       "(L1^2+L2^2+L3^2)/lambda^2 - (alpha cx)^2 - xp^2")
+    sign, rule = lambda_sign(L, sign_rule, XYZ)
+    lam = sign * np.sqrt(lam2)
+    K = np.zeros(D.shape)
+    K[..., 0, 0], K[..., 0, 1], K[..., 0, 2] = -cx, -acx, xp
+    K[..., 1, 1], K[..., 1, 2] = -cy, yp
+    K[..., 2, 2] = 1.0
+    return _finish("closed_form", rule, lam, K, D, X0)
+
+
+def naive_cholesky_factor(L):
+    """The slides' Factorization #1, which is wrong: the lower-triangular Cholesky factor
+    G of D D^T (G G^T = D D^T). lambda K is upper triangular, so G is not lambda K."""
+    _, D = _split(L)
+    return np.linalg.cholesky(D @ np.swapaxes(D, -1, -2))
+
+
+def decompose_factorization(L, sign_rule=None, XYZ=None) -> Decomposition:
+    """Approach 2, Factorization #2: lambda K = [CHO((D D^T)^-1)]^-1, sign-corrected.
+
+    ``K_raw`` and ``R_raw`` are the slides' uncorrected result (positive diagonal, lambda
+    taken > 0, det R_raw = -1 for a real camera)."""
+    P, D = _split(L)
+    N = D @ np.swapaxes(D, -1, -2)
+    M = np.swapaxes(np.linalg.cholesky(np.linalg.inv(N)), -1, -2)  # N^-1 = M^T M, M upper
+    lamK_raw = _inv3(M)
+    lam_raw = lamK_raw[..., 2, 2]
+    K_raw = lamK_raw / lam_raw[..., None, None]
+    R_raw = lam_raw[..., None, None] * (_inv3(D) @ K_raw)
+    K = K_raw * np.array([-1.0, -1.0, 1.0])  # K_raw diag(-1, -1, 1)
+    sign, rule = lambda_sign(L, sign_rule, XYZ)
+    return _finish("factorization", rule, sign * lam_raw, K, D, perspective_centre(L),
+                   K_raw=K_raw, R_raw=R_raw)
+
+
+def rq3(A):
+    """RQ decomposition of stacked 3x3 matrices: A = U Q, U upper triangular, Q orthogonal."""
+    Pm = np.eye(3)[::-1]
+    Q1, R1 = np.linalg.qr(np.swapaxes(Pm @ A, -1, -2))
+    U = Pm @ np.swapaxes(R1, -1, -2) @ Pm
+    Q = Pm @ np.swapaxes(Q1, -1, -2)
+    return U, Q
+
+
+def decompose_rq(L, sign_rule=None, XYZ=None) -> Decomposition:
+    """D = lambda K R^T by RQ decomposition, signs fixed to the slides' K convention."""
+    P, D = _split(L)
+    U, Q = rq3(D)
+    sign, rule = lambda_sign(L, sign_rule, XYZ)
+    dU = np.sign(np.diagonal(U, axis1=-2, axis2=-1))
+    S = np.stack([-sign * dU[..., 0], -sign * dU[..., 1], sign * dU[..., 2]], axis=-1)
+    lamK = U * S[..., None, :]
+    lam = lamK[..., 2, 2]
+    K = lamK / lam[..., None, None]
+    return _finish("rq", rule, lam, K, D, perspective_centre(L))
+
+
+_BY_NAME = {"closed_form": decompose_closed_form, "factorization": decompose_factorization,
+            "rq": decompose_rq}
+
+
+def decompose(L, method="closed_form", sign_rule=None, XYZ=None) -> Decomposition:
+    """Dispatch to one of METHODS."""
+    if method not in _BY_NAME:
+        raise InputError(f"unknown decomposition method {method!r}; choose one of {METHODS}")
+    return _BY_NAME[method](L, sign_rule=sign_rule, XYZ=XYZ)

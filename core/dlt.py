@@ -1,0 +1,340 @@
+"""The 11-parameter Direct Linear Transformation: forward model and estimation.
+
+Slides "Collinearity Equations -> DLT":
+    [x, y, 1]^T ~ P [X, Y, Z, 1]^T,   P = [[L1, L2, L3, L4], [L5, L6, L7, L8], [L9, L10, L11, 1]]
+    D = P[:, :3] = lambda K R^T,   [L4, L8, L12]^T = -lambda K R^T X0
+so  x = (L1 X + L2 Y + L3 Z + L4) / (L9 X + L10 Y + L11 Z + 1)
+    y = (L5 X + L6 Y + L7 Z + L8) / (L9 X + L10 Y + L11 Z + 1).
+
+Estimation from N >= 6 control points, three estimators (all exact on exact data):
+  "l12"        the slides' linear least squares with L12 = 1 in the given coordinates:
+               L1 X + L2 Y + L3 Z + L4 - x L9 X - x L10 Y - x L11 Z = x (and y alike).
+  "normalized" Hartley conditioning (centroids to 0, mean distance sqrt(3) / sqrt(2)),
+               then the L12 = 1 least squares in the conditioned frame, whose origin (the
+               control centroid) is visible, so the slides' assumption holds there by
+               construction; de-conditioned and rescaled to L12 = 1.
+  "hartley"    Hartley's normalised homogeneous DLT: min |A p| with |p| = 1 by SVD in
+               the conditioned frame (Hartley & Zisserman, Multiple View Geometry, 2nd
+               ed., alg. 7.1), de-conditioned and rescaled to L12 = 1.
+
+Statistics (all estimators): residuals are image residuals, observed minus reprojected
+(N, 2); sigma0^2 = sum r^2 / (2N - 11); the covariance of L1..L11 is
+sigma0^2 (J^T J)^-1 with J the Jacobian of the reprojection with respect to L (first
+order; exact for the estimator that minimises image residuals). The condition number is
+that of J in Hartley's conditioned frame (isotropic scaling, so it is independent of
+units and origins but, unlike column scaling, still sees a flat or thin control field).
+
+Refused with InputError/DegenerateError: fewer than 6 points, NaN or inf, duplicate ids,
+collinear or coplanar control (the 11-parameter DLT is singular there), a camera whose
+L12 would be 0. A NearDegenerateWarning (with the condition number) when cond > COND_WARN.
+"""
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validate import as_points, finite
+from .errors import DegenerateError, InputError
+from .params import Eop, Iop
+
+MIN_POINTS = 6
+PLANARITY_TOL = 1e-9  # smallest / largest singular value of the centred control points
+COND_WARN = 1e5       # conditioned-frame condition number above which we warn
+METHODS = ("l12", "normalized", "hartley")
+
+
+class NearDegenerateWarning(UserWarning):
+    """The control configuration determines the DLT only weakly."""
+
+
+@dataclass
+class DltEstimate:
+    L: np.ndarray                 # (11,) L1..L11 with L12 = 1
+    method: str
+    residuals: np.ndarray         # (N, 2) observed - reprojected, image units
+    sigma0: float                 # image units
+    cov: np.ndarray               # (11, 11)
+    condition_number: float
+    warnings: list = field(default_factory=list)
+
+    @property
+    def P(self):
+        return dlt_matrix(self.L)
+
+    @property
+    def std(self):
+        return np.sqrt(np.diag(self.cov))
+
+
+def dlt_matrix(L):
+    """(..., 11) L1..L11 to the (..., 3, 4) projection matrix with L12 = 1."""
+    L = np.asarray(L, dtype=float)
+    if L.shape[-1] != 11:
+        raise InputError(f"a DLT needs 11 parameters L1..L11; got shape {L.shape}")
+    finite(L, "DLT parameters")
+    return np.concatenate([L, np.ones(L.shape[:-1] + (1,))], axis=-1).reshape(L.shape[:-1] + (3, 4))
+
+
+def dlt_from_matrix(P):
+    """(..., 3, 4) projection matrix (any scale) to L1..L11 (..., 11) with L12 = 1."""
+    P = np.asarray(P, dtype=float)
+    p34 = P[..., 2, 3]
+    scale = np.abs(P).max(axis=(-1, -2))
+    if np.any(np.abs(p34) <= 1e-12 * scale):
+        raise InputError("P[2, 3] is 0: the ground origin lies in the camera's principal plane, "
+                         "so L12 = 1 cannot be imposed; translate the ground coordinates")
+    return (P / p34[..., None, None]).reshape(P.shape[:-2] + (12,))[..., :11]
+
+
+def dlt_from_kr(K, R_image_to_ground, X0):
+    """L (..., 11) from K (..., 3, 3), R (..., 3, 3) and X0 (..., 3): P = K R^T [I | -X0]."""
+    KRt = np.asarray(K) @ np.swapaxes(np.asarray(R_image_to_ground), -1, -2)
+    P = np.concatenate([KRt, -(KRt @ np.asarray(X0)[..., None])], axis=-1)
+    return dlt_from_matrix(P)
+
+
+def dlt_from_orientation(iop: Iop, eop: Eop):
+    """The slides' CE -> DLT: L1..L11 from IOP and EOP (L12 = 1)."""
+    return dlt_from_kr(iop.K, eop.R_image_to_ground, eop.centre)
+
+
+def dlt_project(L, XYZ):
+    """Image coordinates (..., N, 2) of ground points (..., N, 3) under L (..., 11).
+
+    Raises InputError where the denominator L9 X + L10 Y + L11 Z + 1 is 0."""
+    P = dlt_matrix(L)
+    XYZ = np.asarray(XYZ, dtype=float)
+    h = XYZ @ np.swapaxes(P[..., :, :3], -1, -2) + P[..., None, :, 3]
+    if np.any(h[..., 2] == 0):
+        raise InputError("a point lies on the camera's principal plane (DLT denominator 0)")
+    return h[..., :2] / h[..., 2:3]
+
+
+def check_control(XYZ, xy, ids=None):
+    """Validate control points (N, 3) and observations (N, 2); return float arrays.
+
+    Raises InputError / DegenerateError naming the problem."""
+    XYZ = as_points(XYZ, 3, "control points (X, Y, Z)")
+    xy = as_points(xy, 2, "image observations (x, y)")
+    if XYZ.ndim != 2 or xy.ndim != 2:
+        raise InputError(f"expected (N, 3) and (N, 2); got {XYZ.shape} and {xy.shape}")
+    if len(XYZ) != len(xy):
+        raise InputError(f"{len(XYZ)} control points but {len(xy)} observations")
+    if len(XYZ) < MIN_POINTS:
+        raise InputError(f"the 11-parameter DLT needs at least {MIN_POINTS} control points; got {len(XYZ)}")
+    if ids is not None:
+        ids = list(ids)
+        seen, dup = set(), []
+        for i in ids:
+            if i in seen:
+                dup.append(i)
+            seen.add(i)
+        if dup:
+            raise InputError(f"duplicate point id(s): {sorted(set(map(str, dup)))}")
+    s = np.linalg.svd(XYZ - XYZ.mean(axis=0), compute_uv=False)
+    if s[0] == 0 or s[1] <= PLANARITY_TOL * s[0]:
+        raise DegenerateError("control points are collinear (or coincide): the 11-parameter DLT is singular")
+    if s[2] <= PLANARITY_TOL * s[0]:
+        raise DegenerateError(
+            f"control points are coplanar (thickness/extent = {s[2] / s[0]:.2e}): "
+            "the 11-parameter DLT is singular for a planar field")
+    return XYZ, xy
+
+
+def _conditioning(pts):
+    """Hartley's similarity T (d+1, d+1) moving the centroid to 0, mean distance sqrt(d)."""
+    d = pts.shape[-1]
+    c = pts.mean(axis=-2)
+    dist = np.linalg.norm(pts - c[..., None, :], axis=-1).mean(axis=-1)
+    s = np.sqrt(d) / dist
+    T = np.zeros(pts.shape[:-2] + (d + 1, d + 1))
+    for i in range(d):
+        T[..., i, i] = s
+    T[..., :d, d] = -s[..., None] * c
+    T[..., d, d] = 1.0
+    return T
+
+
+def _apply(T, pts):
+    d = pts.shape[-1]
+    return pts @ np.swapaxes(T[..., :d, :d], -1, -2) + T[..., None, :d, d]
+
+
+def _design_l12(XYZ, xy):
+    """The slides' L12 = 1 observation equations: A (2N, 11), b (2N,)."""
+    n = len(XYZ)
+    A = np.zeros((2 * n, 11))
+    A[0::2, 0:3] = XYZ
+    A[0::2, 3] = 1
+    A[1::2, 4:7] = XYZ
+    A[1::2, 7] = 1
+    A[0::2, 8:11] = -xy[:, :1] * XYZ
+    A[1::2, 8:11] = -xy[:, 1:] * XYZ
+    return A, xy.reshape(-1)
+
+
+def _lstsq_scaled(A, b):
+    """Least squares with unit-norm column scaling (the same solution, better conditioned)."""
+    scale = np.linalg.norm(A, axis=0)
+    scale[scale == 0] = 1
+    sol = np.linalg.lstsq(A / scale, b, rcond=None)[0]
+    return sol / scale
+
+
+def _solve_l12(XYZ, xy):
+    A, b = _design_l12(XYZ, xy)
+    return _lstsq_scaled(A, b)
+
+
+def _solve_normalized(XYZ, xy, homogeneous):
+    U = _conditioning(XYZ)
+    T = _conditioning(xy)
+    Xn, xn = _apply(U, XYZ), _apply(T, xy)
+    if homogeneous:
+        A, b = _design_l12(Xn, xn)
+        A = np.column_stack([A, -b])  # unknown L12 moved to the left: A [L; L12] = 0
+        p = np.linalg.svd(A)[2][-1]
+    else:
+        p = np.append(_solve_l12(Xn, xn), 1.0)
+    Pn = p.reshape(3, 4)
+    return dlt_from_matrix(np.linalg.solve(T, Pn @ U))
+
+
+def reprojection_jacobian(L, XYZ):
+    """d(x, y)/dL1..L11 at the model's own projections: (2N, 11), rows x1, y1, x2, ..."""
+    xy_hat = dlt_project(L, XYZ)
+    w = XYZ @ np.asarray(L)[8:11] + 1.0
+    A, _ = _design_l12(XYZ, xy_hat)
+    return A / np.repeat(w, 2)[:, None]
+
+
+def conditioned_condition_number(L, XYZ, xy):
+    """cond of the reprojection Jacobian for the DLT expressed in Hartley's conditioned
+    frame of these points (similarity-invariant; large for flat or thin control)."""
+    U, T = _conditioning(XYZ), _conditioning(xy)
+    Pn = T @ dlt_matrix(L) @ np.linalg.inv(U)
+    Ln = dlt_from_matrix(Pn)
+    s = np.linalg.svd(reprojection_jacobian(Ln, _apply(U, XYZ)), compute_uv=False)
+    return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+
+
+def estimate_dlt(XYZ, xy, method="normalized", ids=None) -> DltEstimate:
+    """Estimate L1..L11 from control points XYZ (N, 3) and image observations xy (N, 2).
+
+    ``method`` is one of METHODS (module docstring). Ground and image units are the
+    caller's; results are in those units.
+    """
+    if method not in METHODS:
+        raise InputError(f"unknown DLT method {method!r}; choose one of {METHODS}")
+    XYZ, xy = check_control(XYZ, xy, ids)
+    if method == "l12":
+        L = _solve_l12(XYZ, xy)
+    else:
+        L = _solve_normalized(XYZ, xy, homogeneous=(method == "hartley"))
+    finite(L, "estimated DLT")
+    residuals = xy - dlt_project(L, XYZ)
+    dof = 2 * len(XYZ) - 11
+    sigma0 = float(np.sqrt((residuals ** 2).sum() / dof)) if dof > 0 else 0.0
+    J = reprojection_jacobian(L, XYZ)
+    cond = conditioned_condition_number(L, XYZ, xy)
+    notes = []
+    if not np.isfinite(cond) or cond > COND_WARN:
+        msg = f"control configuration is near-degenerate for the DLT (condition number {cond:.3g})"
+        warnings.warn(msg, NearDegenerateWarning, stacklevel=2)
+        notes.append(msg)
+    scale = np.linalg.norm(J, axis=0)
+    Jn = J / scale
+    cov = sigma0 ** 2 * np.linalg.pinv(Jn.T @ Jn) / np.outer(scale, scale)
+    return DltEstimate(L, method, residuals, sigma0, cov, cond, notes)
+
+
+def estimate_dlt_batch(XYZ, xy):
+    """Batched "normalized" estimate: XYZ (M, N, 3), xy (M, N, 2) -> L (M, 11).
+
+    The same estimator as ``estimate_dlt(method="normalized")``, solved for all cameras
+    at once: in the conditioned frame the L12 = 1 normal equations have the block form
+        [[S, 0, -Gx], [0, S, -Gy], [-Gx^T, -Gy^T, H]] [a; b; c] = [hx; hy; -g]
+    with S = sum p p^T (p = (X, Y, Z, 1); block diagonal because the centroid is 0),
+    Gx = sum x p q^T, Gy = sum y p q^T, H = sum (x^2 + y^2) q q^T, q = (X, Y, Z), so
+    c = (L9, L10, L11) solves the 3x3 Schur complement and a, b follow. Validation
+    (finiteness, N >= 6, per-camera coplanarity) is batched too.
+    """
+    XYZ = as_points(XYZ, 3, "control points (X, Y, Z)", MIN_POINTS)
+    xy = as_points(xy, 2, "image observations (x, y)", MIN_POINTS)
+    if XYZ.ndim != 3 or xy.shape[:-1] != XYZ.shape[:-1]:
+        raise InputError(f"expected (M, N, 3) and (M, N, 2); got {XYZ.shape} and {xy.shape}")
+    U = _conditioning(XYZ)
+    T = _conditioning(xy)
+    q = _apply(U, XYZ)
+    m = _apply(T, xy)
+    C = np.einsum("mni,mnj->mij", q, q)            # sum q q^T; S = diag-block(C, N)
+    # det C / (tr C)^3 is a cheap flatness measure (0 for a plane, 1/27 for a ball); a
+    # per-camera eigen-decomposition would cost more than the whole estimate.
+    flat = np.linalg.det(C) / np.trace(C, axis1=1, axis2=2) ** 3
+    if np.any(flat <= PLANARITY_TOL ** 2):
+        bad = np.flatnonzero(flat <= PLANARITY_TOL ** 2)
+        raise DegenerateError(f"coplanar or collinear control in camera(s) {bad[:10].tolist()}")
+    n = XYZ.shape[1]
+    x, y = m[..., 0], m[..., 1]
+    Ci = _inv3(C)
+    Gx_q = np.einsum("mn,mni,mnj->mij", x, q, q)    # rows 0..2 of Gx (p's XYZ part)
+    Gy_q = np.einsum("mn,mni,mnj->mij", y, q, q)
+    Gx_1 = np.einsum("mn,mnj->mj", x, q)            # row 3 of Gx (p's constant 1)
+    Gy_1 = np.einsum("mn,mnj->mj", y, q)
+    r2 = x * x + y * y
+    H = np.einsum("mn,mni,mnj->mij", r2, q, q)
+    hx_q = np.einsum("mn,mni->mi", x, q)
+    hy_q = np.einsum("mn,mni->mi", y, q)
+    hx_1, hy_1 = x.sum(axis=1), y.sum(axis=1)
+    g = np.einsum("mn,mni->mi", r2, q)
+    # Schur complement H - Gx^T S^-1 Gx - Gy^T S^-1 Gy, with S^-1 = diag(Ci, 1/n).
+    CiGx, CiGy = Ci @ Gx_q, Ci @ Gy_q
+    GxT, GyT = np.swapaxes(Gx_q, 1, 2), np.swapaxes(Gy_q, 1, 2)
+    Sch = (H - GxT @ CiGx - GyT @ CiGy
+           - (Gx_1[:, :, None] * Gx_1[:, None, :] + Gy_1[:, :, None] * Gy_1[:, None, :]) / n)
+    rhs = (-g + np.einsum("mji,mj->mi", CiGx, hx_q) + np.einsum("mji,mj->mi", CiGy, hy_q)
+           + (Gx_1 * hx_1[:, None] + Gy_1 * hy_1[:, None]) / n)
+    c = np.einsum("mij,mj->mi", _inv3(Sch), rhs)
+    a_q = np.einsum("mij,mj->mi", Ci, hx_q + np.einsum("mij,mj->mi", Gx_q, c))
+    b_q = np.einsum("mij,mj->mi", Ci, hy_q + np.einsum("mij,mj->mi", Gy_q, c))
+    a_1 = (hx_1 + np.einsum("mj,mj->m", Gx_1, c)) / n
+    b_1 = (hy_1 + np.einsum("mj,mj->m", Gy_1, c)) / n
+    Pn = np.empty(XYZ.shape[:1] + (3, 4))
+    Pn[:, 0, :3], Pn[:, 0, 3] = a_q, a_1
+    Pn[:, 1, :3], Pn[:, 1, 3] = b_q, b_1
+    Pn[:, 2, :3], Pn[:, 2, 3] = c, 1.0
+    P = _inv3_affine(T) @ Pn @ U
+    L = dlt_from_matrix(P)
+    return finite(L, "estimated DLT")
+
+
+def _inv3(A):
+    """Inverse of stacked 3x3 matrices (..., 3, 3) by the adjugate (vectorised)."""
+    a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
+    d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]
+    g, h, i = A[..., 2, 0], A[..., 2, 1], A[..., 2, 2]
+    co00, co01, co02 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co00 + b * co01 + c * co02
+    if np.any(det == 0):
+        raise DegenerateError("singular 3x3 system")
+    inv = np.empty_like(A)
+    inv[..., 0, 0], inv[..., 1, 0], inv[..., 2, 0] = co00, co01, co02
+    inv[..., 0, 1] = c * h - b * i
+    inv[..., 0, 2] = b * f - c * e
+    inv[..., 1, 1] = a * i - c * g
+    inv[..., 1, 2] = c * d - a * f
+    inv[..., 2, 1] = b * g - a * h
+    inv[..., 2, 2] = a * e - b * d
+    return inv / det[..., None, None]
+
+
+def _inv3_affine(T):
+    """Inverse of stacked 2-D similarity matrices (..., 3, 3) [[s, 0, tx], [0, s, ty], [0, 0, 1]]."""
+    inv = np.zeros_like(T)
+    s = T[..., 0, 0]
+    inv[..., 0, 0] = inv[..., 1, 1] = 1 / s
+    inv[..., 0, 2] = -T[..., 0, 2] / s
+    inv[..., 1, 2] = -T[..., 1, 2] / s
+    inv[..., 2, 2] = 1
+    return inv

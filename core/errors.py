@@ -1,0 +1,13 @@
+"""Exceptions raised by core. All are ValueErrors: bad input, not bugs."""
+
+
+class InputError(ValueError):
+    """Malformed input: wrong shape, NaN or inf, too few points, duplicate ids."""
+
+
+class DegenerateError(InputError):
+    """The configuration cannot determine the model (coplanar or collinear control)."""
+
+
+class ReflectionError(InputError):
+    """The DLT describes a reflected camera: no proper rotation fits it."""

@@ -17,6 +17,8 @@ def as_points(a, dim, name, min_count=1):
 
 
 def finite(arr, name):
+    if np.isfinite(np.sum(arr)):  # fast path; the sum overflows only for huge values
+        return arr
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = np.argwhere(bad)[0]

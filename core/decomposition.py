@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validate import finite
-from .dlt import _inv3, dlt_matrix
+from .dlt import _det3, _inv3, dlt_matrix
 from .errors import InputError, ReflectionError
 from .rotation import opk_from_rotation
 
@@ -115,20 +115,24 @@ def _split(L):
 def perspective_centre(L):
     """X0 = -D^-1 [L4, L8, L12]^T, (..., 3)."""
     P, D = _split(L)
-    return -np.einsum("...ij,...j->...i", _inv_checked(D), P[..., :, 3])
+    return _centre(P, _inv_checked(D))
+
+
+def _centre(P, Dinv):
+    return -(Dinv @ P[..., :, 3:])[..., 0]
 
 
 def _inv_checked(D):
-    det = np.linalg.det(D)
+    det = _det3(D)
     scale = np.abs(D).max(axis=(-1, -2)) ** 3
     if np.any(np.abs(det) <= 1e-14 * scale):
         raise InputError("D = [[L1 L2 L3] [L5 L6 L7] [L9 L10 L11]] is singular: not a camera")
-    return _inv3(D)
+    return _inv3(D, det)
 
 
-def lambda_sign(L, sign_rule=None, XYZ=None):
+def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
     """sign(lambda) (...,) by the chosen rule (module docstring). Returns (sign, rule)."""
-    P, D = _split(L)
+    P, D = _split(L) if P is None else (P, P[..., :, :3])
     if sign_rule is None:
         sign_rule = "depth" if XYZ is not None else "det"
     if sign_rule not in SIGN_RULES:
@@ -136,11 +140,11 @@ def lambda_sign(L, sign_rule=None, XYZ=None):
     if sign_rule == "origin":
         return -np.ones(D.shape[:-2]), sign_rule
     if sign_rule == "det":
-        return np.sign(np.linalg.det(D)), sign_rule
+        return np.sign(_det3(D)), sign_rule
     if XYZ is None:
         raise InputError("the 'depth' sign rule needs the control points")
     XYZ = finite(np.asarray(XYZ, dtype=float), "control points")
-    w = np.einsum("...nj,...j->...n", XYZ, P[..., 2, :3]) + P[..., None, 2, 3]
+    w = (XYZ @ P[..., 2, :3, None])[..., 0] + P[..., None, 2, 3]
     pos, neg = (w > 0).all(axis=-1), (w < 0).all(axis=-1)
     if not np.all(pos | neg):
         raise InputError("control points lie on both sides of the camera's principal plane "
@@ -148,9 +152,9 @@ def lambda_sign(L, sign_rule=None, XYZ=None):
     return np.where(pos, -1.0, 1.0), sign_rule
 
 
-def _finish(method, rule, lam, K, D, X0, **raw):
-    R = lam[..., None, None] * (_inv3(D) @ K)
-    det = np.linalg.det(R)
+def _finish(method, rule, lam, K, Dinv, X0, **raw):
+    R = lam[..., None, None] * (Dinv @ K)
+    det = _det3(R)
     if np.any(det < 0):
         hint = (" (the 'origin' rule assumes the ground origin is in front of the camera)"
                 if rule == "origin" else " (mirrored ground or image axes?)")
@@ -168,7 +172,8 @@ def _sqrt_checked(v, what):
 def decompose_closed_form(L, sign_rule=None, XYZ=None) -> Decomposition:
     """Approach 1 of the slides (module docstring)."""
     P, D = _split(L)
-    X0 = perspective_centre(L)
+    Dinv = _inv_checked(D)
+    X0 = _centre(P, Dinv)
     l1, l2, l3 = D[..., 0, :], D[..., 1, :], D[..., 2, :]
     lam2 = (l3 * l3).sum(-1)
     xp = (l1 * l3).sum(-1) / lam2
@@ -177,13 +182,13 @@ def decompose_closed_form(L, sign_rule=None, XYZ=None) -> Decomposition:
     acx = ((l1 * l2).sum(-1) / lam2 - xp * yp) / cy
     cx = _sqrt_checked((l1 * l1).sum(-1) / lam2 - acx ** 2 - xp ** 2,
                        "(L1^2+L2^2+L3^2)/lambda^2 - (alpha cx)^2 - xp^2")
-    sign, rule = lambda_sign(L, sign_rule, XYZ)
+    sign, rule = lambda_sign(L, sign_rule, XYZ, P)
     lam = sign * np.sqrt(lam2)
     K = np.zeros(D.shape)
     K[..., 0, 0], K[..., 0, 1], K[..., 0, 2] = -cx, -acx, xp
     K[..., 1, 1], K[..., 1, 2] = -cy, yp
     K[..., 2, 2] = 1.0
-    return _finish("closed_form", rule, lam, K, D, X0)
+    return _finish("closed_form", rule, lam, K, Dinv, X0)
 
 
 def naive_cholesky_factor(L):
@@ -199,15 +204,16 @@ def decompose_factorization(L, sign_rule=None, XYZ=None) -> Decomposition:
     ``K_raw`` and ``R_raw`` are the slides' uncorrected result (positive diagonal, lambda
     taken > 0, det R_raw = -1 for a real camera)."""
     P, D = _split(L)
+    Dinv = _inv_checked(D)
     N = D @ np.swapaxes(D, -1, -2)
     M = np.swapaxes(np.linalg.cholesky(np.linalg.inv(N)), -1, -2)  # N^-1 = M^T M, M upper
     lamK_raw = _inv3(M)
     lam_raw = lamK_raw[..., 2, 2]
     K_raw = lamK_raw / lam_raw[..., None, None]
-    R_raw = lam_raw[..., None, None] * (_inv3(D) @ K_raw)
+    R_raw = lam_raw[..., None, None] * (Dinv @ K_raw)
     K = K_raw * np.array([-1.0, -1.0, 1.0])  # K_raw diag(-1, -1, 1)
-    sign, rule = lambda_sign(L, sign_rule, XYZ)
-    return _finish("factorization", rule, sign * lam_raw, K, D, perspective_centre(L),
+    sign, rule = lambda_sign(L, sign_rule, XYZ, P)
+    return _finish("factorization", rule, sign * lam_raw, K, Dinv, _centre(P, Dinv),
                    K_raw=K_raw, R_raw=R_raw)
 
 
@@ -223,14 +229,15 @@ def rq3(A):
 def decompose_rq(L, sign_rule=None, XYZ=None) -> Decomposition:
     """D = lambda K R^T by RQ decomposition, signs fixed to the slides' K convention."""
     P, D = _split(L)
+    Dinv = _inv_checked(D)
     U, Q = rq3(D)
-    sign, rule = lambda_sign(L, sign_rule, XYZ)
+    sign, rule = lambda_sign(L, sign_rule, XYZ, P)
     dU = np.sign(np.diagonal(U, axis1=-2, axis2=-1))
     S = np.stack([-sign * dU[..., 0], -sign * dU[..., 1], sign * dU[..., 2]], axis=-1)
     lamK = U * S[..., None, :]
     lam = lamK[..., 2, 2]
     K = lamK / lam[..., None, None]
-    return _finish("rq", rule, lam, K, D, perspective_centre(L))
+    return _finish("rq", rule, lam, K, Dinv, _centre(P, Dinv))
 
 
 _BY_NAME = {"closed_form": decompose_closed_form, "factorization": decompose_factorization,

@@ -29,7 +29,9 @@ collinear or coplanar control (the 11-parameter DLT is singular there), a camera
 L12 would be 0. A NearDegenerateWarning (with the condition number) when cond > COND_WARN.
 """
 
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -146,7 +148,8 @@ def _conditioning(pts):
     """Hartley's similarity T (d+1, d+1) moving the centroid to 0, mean distance sqrt(d)."""
     d = pts.shape[-1]
     c = pts.mean(axis=-2)
-    dist = np.linalg.norm(pts - c[..., None, :], axis=-1).mean(axis=-1)
+    centred = pts - c[..., None, :]
+    dist = np.sqrt((centred * centred).sum(axis=-1)).mean(axis=-1)
     s = np.sqrt(d) / dist
     T = np.zeros(pts.shape[:-2] + (d + 1, d + 1))
     for i in range(d):
@@ -249,7 +252,10 @@ def estimate_dlt(XYZ, xy, method="normalized", ids=None) -> DltEstimate:
     return DltEstimate(L, method, residuals, sigma0, cov, cond, notes)
 
 
-def estimate_dlt_batch(XYZ, xy):
+BATCH_CHUNK = 2048  # cameras per pass: keeps the working set in cache
+
+
+def estimate_dlt_batch(XYZ, xy, threads=None):
     """Batched "normalized" estimate: XYZ (M, N, 3), xy (M, N, 2) -> L (M, 11).
 
     The same estimator as ``estimate_dlt(method="normalized")``, solved for all cameras
@@ -257,65 +263,115 @@ def estimate_dlt_batch(XYZ, xy):
         [[S, 0, -Gx], [0, S, -Gy], [-Gx^T, -Gy^T, H]] [a; b; c] = [hx; hy; -g]
     with S = sum p p^T (p = (X, Y, Z, 1); block diagonal because the centroid is 0),
     Gx = sum x p q^T, Gy = sum y p q^T, H = sum (x^2 + y^2) q q^T, q = (X, Y, Z), so
-    c = (L9, L10, L11) solves the 3x3 Schur complement and a, b follow. Validation
-    (finiteness, N >= 6, per-camera coplanarity) is batched too.
+    c = (L9, L10, L11) solves the 3x3 Schur complement and a, b follow. Every sum is a
+    moment sum_n w_n f_n with w in (1, x, y, x^2 + y^2) and f in (1, q, q q^T): one
+    stacked matrix product gives them all. Validation (finiteness, N >= 6, per-camera
+    coplanarity) is batched too. Cameras are processed in chunks of BATCH_CHUNK on
+    ``threads`` threads (default: one per CPU; 1 for a serial run).
     """
     XYZ = as_points(XYZ, 3, "control points (X, Y, Z)", MIN_POINTS)
     xy = as_points(xy, 2, "image observations (x, y)", MIN_POINTS)
     if XYZ.ndim != 3 or xy.shape[:-1] != XYZ.shape[:-1]:
         raise InputError(f"expected (M, N, 3) and (M, N, 2); got {XYZ.shape} and {xy.shape}")
-    U = _conditioning(XYZ)
-    T = _conditioning(xy)
-    q = _apply(U, XYZ)
-    m = _apply(T, xy)
-    C = np.einsum("mni,mnj->mij", q, q)            # sum q q^T; S = diag-block(C, N)
-    # det C / (tr C)^3 is a cheap flatness measure (0 for a plane, 1/27 for a ball); a
-    # per-camera eigen-decomposition would cost more than the whole estimate.
-    flat = np.linalg.det(C) / np.trace(C, axis1=1, axis2=2) ** 3
-    if np.any(flat <= PLANARITY_TOL ** 2):
-        bad = np.flatnonzero(flat <= PLANARITY_TOL ** 2)
-        raise DegenerateError(f"coplanar or collinear control in camera(s) {bad[:10].tolist()}")
-    n = XYZ.shape[1]
-    x, y = m[..., 0], m[..., 1]
-    Ci = _inv3(C)
-    Gx_q = np.einsum("mn,mni,mnj->mij", x, q, q)    # rows 0..2 of Gx (p's XYZ part)
-    Gy_q = np.einsum("mn,mni,mnj->mij", y, q, q)
-    Gx_1 = np.einsum("mn,mnj->mj", x, q)            # row 3 of Gx (p's constant 1)
-    Gy_1 = np.einsum("mn,mnj->mj", y, q)
-    r2 = x * x + y * y
-    H = np.einsum("mn,mni,mnj->mij", r2, q, q)
-    hx_q = np.einsum("mn,mni->mi", x, q)
-    hy_q = np.einsum("mn,mni->mi", y, q)
-    hx_1, hy_1 = x.sum(axis=1), y.sum(axis=1)
-    g = np.einsum("mn,mni->mi", r2, q)
-    # Schur complement H - Gx^T S^-1 Gx - Gy^T S^-1 Gy, with S^-1 = diag(Ci, 1/n).
-    CiGx, CiGy = Ci @ Gx_q, Ci @ Gy_q
-    GxT, GyT = np.swapaxes(Gx_q, 1, 2), np.swapaxes(Gy_q, 1, 2)
-    Sch = (H - GxT @ CiGx - GyT @ CiGy
-           - (Gx_1[:, :, None] * Gx_1[:, None, :] + Gy_1[:, :, None] * Gy_1[:, None, :]) / n)
-    rhs = (-g + np.einsum("mji,mj->mi", CiGx, hx_q) + np.einsum("mji,mj->mi", CiGy, hy_q)
-           + (Gx_1 * hx_1[:, None] + Gy_1 * hy_1[:, None]) / n)
-    c = np.einsum("mij,mj->mi", _inv3(Sch), rhs)
-    a_q = np.einsum("mij,mj->mi", Ci, hx_q + np.einsum("mij,mj->mi", Gx_q, c))
-    b_q = np.einsum("mij,mj->mi", Ci, hy_q + np.einsum("mij,mj->mi", Gy_q, c))
-    a_1 = (hx_1 + np.einsum("mj,mj->m", Gx_1, c)) / n
-    b_1 = (hy_1 + np.einsum("mj,mj->m", Gy_1, c)) / n
-    Pn = np.empty(XYZ.shape[:1] + (3, 4))
-    Pn[:, 0, :3], Pn[:, 0, 3] = a_q, a_1
-    Pn[:, 1, :3], Pn[:, 1, 3] = b_q, b_1
-    Pn[:, 2, :3], Pn[:, 2, 3] = c, 1.0
-    P = _inv3_affine(T) @ Pn @ U
-    L = dlt_from_matrix(P)
+    L = np.empty(XYZ.shape[:1] + (11,))
+
+    def run(s):
+        L[s:s + BATCH_CHUNK] = _estimate_chunk(XYZ[s:s + BATCH_CHUNK], xy[s:s + BATCH_CHUNK], s)
+
+    starts = range(0, len(L), BATCH_CHUNK)
+    if threads is None:
+        threads = min(os.cpu_count() or 1, len(starts))
+    if threads <= 1:
+        for s in starts:
+            run(s)
+    else:
+        # numpy releases the GIL in its loops, so chunks run in parallel on threads
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(run, starts))
     return finite(L, "estimated DLT")
 
 
-def _inv3(A):
+def _condition_fm(pts):
+    """Feature-major Hartley conditioning: pts (M, n, d) -> (scaled (M, d, n), s (M,), c (M, d))."""
+    fm = np.ascontiguousarray(np.moveaxis(pts, -1, 1))
+    c = fm.sum(axis=-1) / fm.shape[-1]
+    centred = fm - c[:, :, None]
+    r2 = centred[:, 0] ** 2
+    for k in range(1, fm.shape[1]):
+        r2 += centred[:, k] ** 2
+    s = np.sqrt(fm.shape[1]) * fm.shape[-1] / np.sqrt(r2).sum(axis=-1)
+    centred *= s[:, None, None]
+    return centred, s, c
+
+
+def _estimate_chunk(XYZ, xy, first):
+    M, n = XYZ.shape[:2]
+    q, sU, cU = _condition_fm(XYZ)                        # (M, 3, n)
+    m, sT, cT = _condition_fm(xy)                         # (M, 2, n)
+    x, y = m[:, 0], m[:, 1]
+    W = np.empty((M, 4, n))
+    W[:, 0], W[:, 1], W[:, 2] = 1.0, x, y
+    np.add(x * x, y * y, out=W[:, 3])
+    F = np.empty((M, 10, n))
+    F[:, 0] = 1.0
+    F[:, 1:4] = q
+    for k, (i, j) in enumerate(_PAIRS):
+        np.multiply(q[:, i], q[:, j], out=F[:, 4 + k])
+    mom = W @ np.swapaxes(F, 1, 2)                       # (M, 4, 10)
+
+    def sym(w):  # sum w q q^T as (M, 3, 3)
+        return mom[:, w, 4:][:, _SYM]
+
+    C, Gx, Gy, H = sym(0), sym(1), sym(2), sym(3)       # S = diag-block(C, n)
+    hx_q, hy_q, g = mom[:, 1, 1:4], mom[:, 2, 1:4], mom[:, 3, 1:4]  # hx_q = Gx's row of 1s
+    hx_1, hy_1 = mom[:, 1, 0], mom[:, 2, 0]
+    # det C / (tr C)^3 is a cheap flatness measure (0 for a plane, 1/27 for a ball); a
+    # per-camera eigen-decomposition would cost more than the whole estimate.
+    detC = _det3(C)
+    flat = detC / (C[:, 0, 0] + C[:, 1, 1] + C[:, 2, 2]) ** 3
+    if np.any(flat <= PLANARITY_TOL ** 2):
+        bad = first + np.flatnonzero(flat <= PLANARITY_TOL ** 2)
+        raise DegenerateError(f"coplanar or collinear control in camera(s) {bad[:10].tolist()}")
+    Ci = _inv3(C, detC)
+    CiGx, CiGy = Ci @ Gx, Ci @ Gy                       # Gx, Gy are symmetric here
+    Sch = (H - Gx @ CiGx - Gy @ CiGy
+           - (hx_q[:, :, None] * hx_q[:, None, :] + hy_q[:, :, None] * hy_q[:, None, :]) / n)
+    rhs = (-g + (CiGx * hx_q[:, :, None]).sum(1) + (CiGy * hy_q[:, :, None]).sum(1)
+           + (hx_q * hx_1[:, None] + hy_q * hy_1[:, None]) / n)
+    c = (_inv3(Sch) @ rhs[:, :, None])[..., 0]
+    a_q = (Ci @ (hx_q + (Gx @ c[:, :, None])[..., 0])[:, :, None])[..., 0]
+    b_q = (Ci @ (hy_q + (Gy @ c[:, :, None])[..., 0])[:, :, None])[..., 0]
+    Pn = np.empty((M, 3, 4))
+    Pn[:, 0, :3], Pn[:, 0, 3] = a_q, (hx_1 + (hx_q * c).sum(1)) / n
+    Pn[:, 1, :3], Pn[:, 1, 3] = b_q, (hy_1 + (hy_q * c).sum(1)) / n
+    Pn[:, 2, :3], Pn[:, 2, 3] = c, 1.0
+    # P = T^-1 Pn U with U = [[sU I, -sU cU], [0, 1]] and T^-1 = [[I / sT, cT], [0, 1]]
+    P = np.empty_like(Pn)
+    P[:, :, :3] = Pn[:, :, :3] * sU[:, None, None]
+    P[:, :, 3] = Pn[:, :, 3] - (P[:, :, :3] * cU[:, None, :]).sum(-1)
+    P[:, :2] = P[:, :2] / sT[:, None, None] + cT[:, :, None] * P[:, 2:3]
+    return dlt_from_matrix(P)
+
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+_SYM = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+
+
+def _det3(A):
+    """Determinants of stacked 3x3 matrices (...,) by the rule of Sarrus (vectorised)."""
+    return (A[..., 0, 0] * (A[..., 1, 1] * A[..., 2, 2] - A[..., 1, 2] * A[..., 2, 1])
+            - A[..., 0, 1] * (A[..., 1, 0] * A[..., 2, 2] - A[..., 1, 2] * A[..., 2, 0])
+            + A[..., 0, 2] * (A[..., 1, 0] * A[..., 2, 1] - A[..., 1, 1] * A[..., 2, 0]))
+
+
+def _inv3(A, det=None):
     """Inverse of stacked 3x3 matrices (..., 3, 3) by the adjugate (vectorised)."""
     a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
     d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]
     g, h, i = A[..., 2, 0], A[..., 2, 1], A[..., 2, 2]
     co00, co01, co02 = e * i - f * h, f * g - d * i, d * h - e * g
-    det = a * co00 + b * co01 + c * co02
+    if det is None:
+        det = a * co00 + b * co01 + c * co02
     if np.any(det == 0):
         raise DegenerateError("singular 3x3 system")
     inv = np.empty_like(A)
@@ -327,14 +383,3 @@ def _inv3(A):
     inv[..., 2, 1] = b * g - a * h
     inv[..., 2, 2] = a * e - b * d
     return inv / det[..., None, None]
-
-
-def _inv3_affine(T):
-    """Inverse of stacked 2-D similarity matrices (..., 3, 3) [[s, 0, tx], [0, s, ty], [0, 0, 1]]."""
-    inv = np.zeros_like(T)
-    s = T[..., 0, 0]
-    inv[..., 0, 0] = inv[..., 1, 1] = 1 / s
-    inv[..., 0, 2] = -T[..., 0, 2] / s
-    inv[..., 1, 2] = -T[..., 1, 2] / s
-    inv[..., 2, 2] = 1
-    return inv

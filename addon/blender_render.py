@@ -1,0 +1,75 @@
+"""Render settings and the render call (needs bpy).
+
+Cycles on the CPU by default: black world, no denoising, no adaptive sampling, fixed seed,
+emission only (no bounces needed), 'Raw' view transform so pixel values are the linear
+emission (0 or 1, anti-aliased by Cycles' pixel filter), written as a 16-bit grey PNG.
+Workbench (flat lighting, material/texture colour, 32 AA samples) is a fast preview; its
+sub-pixel behaviour differs (FIELD_NOTES: about -0.08 px in v), measure each engine.
+"""
+
+import time
+
+import bpy
+
+
+def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
+    r = scene.render
+    r.engine = engine
+    r.film_transparent = False
+    r.use_border = False
+    r.use_persistent_data = False
+    r.image_settings.file_format = "PNG"
+    r.image_settings.color_mode = "BW"
+    r.image_settings.color_depth = "16"
+    r.image_settings.compression = 15
+    r.threads_mode = "FIXED" if threads else "AUTO"
+    if threads:
+        r.threads = threads
+    vs = scene.view_settings
+    vs.view_transform = "Raw"
+    vs.look = "None"
+    vs.exposure = 0.0
+    vs.gamma = 1.0
+    scene.sequencer_colorspace_settings.name = "Non-Color"
+    world = scene.world or bpy.data.worlds.new("dltlab world")
+    scene.world = world
+    world.use_nodes = True
+    bg = world.node_tree.nodes.get("Background")
+    if bg is not None:
+        bg.inputs["Color"].default_value = (0, 0, 0, 1)
+        bg.inputs["Strength"].default_value = 0.0
+    world.color = (0, 0, 0)
+    if engine == "CYCLES":
+        c = scene.cycles
+        c.device = "CPU"
+        c.samples = samples
+        c.seed = seed
+        c.use_animated_seed = False
+        c.use_denoising = False
+        c.use_adaptive_sampling = False
+        c.max_bounces = 0
+        c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = c.volume_bounces = 0
+        c.transparent_max_bounces = 0
+        c.caustics_reflective = c.caustics_refractive = False
+        c.pixel_filter_type = "BLACKMAN_HARRIS"
+        c.filter_width = 1.5
+        c.use_light_tree = False
+    else:
+        d = scene.display
+        d.render_aa = "32"
+        sh = d.shading
+        sh.light = "FLAT"
+        sh.color_type = "TEXTURE"
+        sh.background_type = "WORLD"
+        sh.show_object_outline = False
+        sh.show_specular_highlight = False
+        sh.show_cavity = False
+        sh.show_shadows = False
+
+
+def render_still(scene, path):
+    """Render the scene's camera to ``path`` (16-bit PNG). Returns the render call's seconds."""
+    scene.render.filepath = str(path)
+    t = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    return time.perf_counter() - t

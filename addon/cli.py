@@ -236,6 +236,34 @@ def cmd_estimate(args):
     return EXIT_OK
 
 
+def cmd_check(args):
+    from . import pipeline
+
+    if args.samples is not None and args.samples < 1:
+        raise InputError(f"--samples must be >= 1; got {args.samples}")
+    rep = pipeline.run_check(args.scene, args.out, noise_free=args.noise_free, progress=True,
+                             engine=args.engine, samples=args.samples)
+    if args.json:
+        emit(rep)
+    else:
+        print(f"{rep['scene']}: {'PASS' if rep['pass'] else 'FAIL'}  ({rep['camera_model']} camera, "
+              f"{rep['observations']})")
+        t = rep["targets"]
+        print(f"targets declared {t['declared']}, detected {t['detected']}, used {t['used']}; "
+              f"missing {t['missing']}, duplicated {t['duplicated']}, ambiguous {t['ambiguous']}")
+        print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
+        print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
+        for k, r in rep["parameters"].items():
+            print(f"  {k:<10} {r['truth']:16.8f} {r['recovered']:16.8f} {r['error']:+11.3e} "
+                  f"{r['sigma']:10.3e} {r['error_over_sigma']:+8.2f}")
+        for f in rep["failures"]:
+            print(f"  fails: {f}")
+        ts = rep["timing_s"]
+        print(f"time {ts['total']:.2f} s (render {ts['render']:.2f} s, outside {ts['outside_render']:.2f} s); "
+              f"wrote {args.out}/report.json")
+    return EXIT_OK if rep["pass"] else EXIT_FAIL
+
+
 def emit(obj):
     json.dump(obj, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")
@@ -282,7 +310,16 @@ def build_parser():
                    help="how to fix the sign of lambda (default: det, i.e. a proper rotation)")
     d.set_defaults(func=cmd_decompose)
 
-    for sp in (t, f, e, d):
+    c = sub.add_parser("check", help="render the scene in Blender, detect, recover the camera, compare")
+    c.add_argument("--scene", help="scene file (default: the built-in seed Exp. 1 scene)")
+    c.add_argument("--out", default="out", help="output folder (render.png, overlay.png, report.json, report.md)")
+    c.add_argument("--noise-free", action="store_true",
+                   help="use the true projections of Blender's camera instead of rendering")
+    c.add_argument("--engine", choices=("CYCLES", "BLENDER_WORKBENCH"), help="override the scene's engine")
+    c.add_argument("--samples", type=int, help="override the scene's sample count")
+    c.set_defaults(func=cmd_check)
+
+    for sp in (t, f, e, d, c):
         sp.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 

@@ -14,11 +14,18 @@ smallest predicted spacing. A prediction with no blob is *missing*, one with two
 in its gate is *ambiguous*, a blob claimed by two predictions is *duplicated*; none of
 these is guessed. A second pass re-predicts from the DLT of the first matches.
 
-ArUco (``detect_aruco``): cv2.aruco.ArucoDetector finds markers and ids; each marker's
-four outer corners are refined with cv2.cornerSubPix on the float image, and the target
-point is the intersection of the diagonals (the image of the marker's centre, exact
-under perspective). FIELD_NOTES measured raw corners at 0.4 px RMS bias here, the
-diagonal intersection at 0.03 to 0.06 px. An id seen twice is *duplicated* and dropped.
+ArUco (``detect_aruco``): cv2.aruco.ArucoDetector finds markers and ids. Its corners are
+biased (FIELD_NOTES: 0.4 px; diagonals of cornerSubPix corners measured 0.15 px RMS on
+the close-range field), so:
+  1. each of the black square's four outer edges is refitted as a straight line through
+     sub-pixel step positions along its normal (``_step_edges``: the area under the step,
+     which a symmetric pixel filter leaves on the edge); the lines meet at the corners
+     (0.031 px RMS for the centre by diagonals, 16 samples);
+  2. from those corners, the whole ideal marker pattern (every cell edge) is aligned to
+     the image with cv2.findTransformECC (homography); the target point is the image of
+     the pattern's centre (0.019 px RMS, 16 samples). Where ECC does not converge the
+     diagonals of step 1 are used, and the report says so.
+An id seen twice is *duplicated* and dropped.
 """
 
 from dataclasses import dataclass, field
@@ -138,6 +145,91 @@ def _intersect_diagonals(c):
     return p + t * r
 
 
+def _step_edges(profiles, step):
+    """Positions of dark-to-bright steps in profiles (P, S) sampled every ``step`` px.
+
+    For a step from lo to hi blurred by any kernel, the area above lo between the window's
+    ends is (hi - lo) (end - edge): the edge follows from the integral, with no dependence
+    on where the samples fall (a half-level crossing of interpolated samples has that).
+    Returns (P,) positions from the window's start, NaN where there is no clear step."""
+    k = max(3, profiles.shape[1] // 8)
+    lo, hi = profiles[:, :k].mean(axis=1), profiles[:, -k:].mean(axis=1)
+    contrast = hi - lo
+    ok = contrast > 0.3
+    norm = np.clip((profiles - lo[:, None]) / np.where(ok, contrast, 1.0)[:, None], 0.0, 1.0)
+    area = (norm[:, 1:] + norm[:, :-1]).sum(axis=1) * 0.5 * step   # trapezoid rule
+    return np.where(ok, (profiles.shape[1] - 1) * step - area, np.nan)
+
+
+def refine_marker_corners(img, corners, cells):
+    """Corners (4, 2) of a marker's black square from straight-line fits of its 4 edges:
+    one profile per pixel of edge length over its middle 80 %."""
+    centre = corners.mean(axis=0)
+    lines = []
+    for k in range(4):
+        a, b = corners[k], corners[(k + 1) % 4]
+        t = b - a
+        length = float(np.linalg.norm(t))
+        if length < 8:
+            return None
+        t /= length
+        n = np.array([t[1], -t[0]])
+        if n @ (0.5 * (a + b) - centre) < 0:
+            n = -n                                   # outwards: black border -> white quiet zone
+        reach = 0.6 * length / cells                 # stays inside the border cell and the quiet zone
+        step = 0.05
+        offs = np.arange(-reach, reach + 1e-9, step)
+        along = np.linspace(0.1, 0.9, max(8, int(0.8 * length)))
+        base = a[None] + along[:, None] * (b - a)[None]                 # (P, 2)
+        q = base[:, None, :] + offs[None, :, None] * n[None, None, :]    # (P, S, 2)
+        prof = cv2.remap(img, q[..., 0].astype(np.float32), q[..., 1].astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        x = _step_edges(prof.astype(np.float64), step)
+        good = np.isfinite(x)
+        if good.sum() < len(x) // 2:
+            return None
+        pts = base[good] + (x[good] - reach)[:, None] * n[None]
+        m = pts.mean(axis=0)
+        direction = np.linalg.svd(pts - m)[2][0]
+        lines.append((m, direction))
+    out = []
+    for k in range(4):
+        (p1, d1), (p2, d2) = lines[k - 1], lines[k]
+        A = np.column_stack([d1, -d2])
+        if abs(np.linalg.det(A)) < 1e-9:
+            return None
+        s1, _ = np.linalg.solve(A, p2 - p1)
+        out.append(p1 + s1 * d1)
+    return np.array(out)
+
+
+TEMPLATE_CELL_PX = 8
+
+
+def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
+    """The marker's centre from aligning its whole ideal pattern (every cell edge, not
+    only the outer four) to the image: cv2.findTransformECC with a homography, started
+    from ``corners`` (4, 2). Returns (2,) px or None if it does not converge nearby."""
+    k = TEMPLATE_CELL_PX
+    pattern = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * k, borderBits=1)
+    T = np.pad(pattern, k, constant_values=255).astype(np.float32) / 255.0
+    n = T.shape[0]
+    # template pixel centres are at integer positions, so the square's corners are at k - 0.5
+    src = np.array([[k, k], [n - k, k], [n - k, n - k], [k, n - k]], np.float32) - 0.5
+    H0 = cv2.getPerspectiveTransform(src, corners.astype(np.float32)).astype(np.float32)
+    try:
+        _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
+                                    (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 200, 1e-7), None, 1)
+    except cv2.error:
+        return None
+    c = H.astype(np.float64) @ np.array([(n - 1) / 2, (n - 1) / 2, 1.0])
+    centre = c[:2] / c[2]
+    if not np.all(np.isfinite(centre)) or np.linalg.norm(centre - corners.mean(axis=0)) > 0.1 * np.linalg.norm(
+            corners[0] - corners[2]):
+        return None
+    return centre
+
+
 def detect_aruco(img, dictionary, ids_expected):
     """ArUco markers: target point = intersection of the refined corners' diagonals."""
     if not hasattr(cv2.aruco, dictionary):
@@ -159,17 +251,23 @@ def detect_aruco(img, dictionary, ids_expected):
     if strays:
         det.notes.append(f"ids not in the scene ignored: {strays}")
     uv = {}
-    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
+    cells = d.markerSize + 2
+    fallback = []
     for c, i in zip(corners, found):
         if counts[i] > 1 or i not in expected:
             continue
-        c = c.reshape(4, 2).astype(np.float32)
-        side = float(np.linalg.norm(c[0] - c[2])) / np.sqrt(2)
-        win = int(max(2, min(8, side / 8)))
-        c = cv2.cornerSubPix(img, c.copy(), (win, win), (-1, -1), crit)
-        centre = _intersect_diagonals(c.astype(np.float64))
+        raw = c.reshape(4, 2).astype(np.float64)
+        edges = refine_marker_corners(img, raw, cells)
+        start = raw if edges is None else edges
+        centre = marker_centre_ecc(img, d, i, start, cells)
+        if centre is None:
+            centre = _intersect_diagonals(start)
+            fallback.append(i)
         if centre is not None:
             uv[i] = centre
+    if fallback:
+        det.notes.append(f"markers {fallback}: pattern alignment did not converge, "
+                         "centre from the edge-fitted corners' diagonals")
     order = [i for i in ids_expected if int(i) in uv]
     det.ids = order
     det.uv = np.array([uv[int(i)] for i in order], dtype=float).reshape(-1, 2)

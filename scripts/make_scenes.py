@@ -1,0 +1,90 @@
+"""Write the shipped scene files (scenes/*.json) from their generators.
+
+    python scripts/make_scenes.py [--out scenes]
+
+seed-exp1, seed-exp2   the seed's two cameras and eight object points (12 m discs)
+closerange-aruco       a close-range 3-D calibration field: 120 ArUco markers on four depth
+                       levels, 1920x1280 px, a native camera with cx != cy
+skew-camera            alpha != 0 and cx != cy (Blender's custom OSL camera), discs on
+                       three depth levels
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from dltlab.scene import dumps, seed_scene_dict, validate
+
+
+def closerange_aruco():
+    """Laid out in image space so no marker hides another: a 12 x 10 grid of image
+    positions, each back-projected onto one of four depth levels (a checker of levels)."""
+    from dltlab.core import Eop, Iop, intersect_plane
+    from dltlab.core.frames import pixel_to_comparator
+
+    cam = {"xp_mm": 0.04, "yp_mm": -0.03, "cx_mm": 8.0, "cy_mm": 8.004, "alpha_rad": 0.0,
+           "X0": 0.15, "Y0": -0.25, "Z0": 3.2, "omega_deg": 4.0, "phi_deg": 3.0, "kappa_deg": 12.0,
+           "width_px": 1920, "height_px": 1280, "pixel_pitch_mm": 0.0048}
+    iop = Iop(cam["xp_mm"], cam["yp_mm"], cam["cx_mm"], cam["cy_mm"])
+    eop = Eop.from_degrees(cam["X0"], cam["Y0"], cam["Z0"], cam["omega_deg"], cam["phi_deg"], cam["kappa_deg"])
+    rng = np.random.default_rng(11)
+    pts = []
+    for r in range(10):
+        for c in range(12):
+            uv = np.array([[110 + c * 155 + rng.uniform(-15, 15), 90 + r * 122 + rng.uniform(-12, 12)]])
+            xy = pixel_to_comparator(uv, cam["width_px"], cam["height_px"], cam["pixel_pitch_mm"])
+            Z = [0.0, 0.25, 0.5, 0.75][(r + 2 * c) % 4]
+            X, Y, _ = intersect_plane(xy, iop, eop, Z)[0]
+            pts.append({"id": len(pts), "X": round(float(X), 4), "Y": round(float(Y), 4), "Z": Z})
+    return {
+        "name": "closerange-aruco",
+        "description": "Close-range 3-D calibration field: 120 ArUco markers (DICT_4X4_250, 4 cm) on four "
+                       "depth levels 0 to 0.75 m, seen from 3.2 m by a 1920x1280 camera with cx != cy.",
+        "camera": cam,
+        "targets": {"kind": "aruco", "size": 0.04, "normal": "camera", "dictionary": "DICT_4X4_250", "points": pts},
+        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
+def skew_camera():
+    rng = np.random.default_rng(5)
+    pts = []
+    for k in range(36):
+        pts.append({"id": k + 1, "X": round(float(rng.uniform(-60, 60)), 3),
+                    "Y": round(float(rng.uniform(-40, 40)), 3), "Z": [0.0, 10.0, 20.0][k % 3]})
+    return {
+        "name": "skew-camera",
+        "description": "A comparator with non-orthogonal axes (alpha = 0.002) and cx != cy: Blender's native "
+                       "camera cannot show it, the custom OSL camera does. 36 discs on three levels.",
+        "camera": {"xp_mm": 0.3, "yp_mm": -0.2, "cx_mm": 35.0, "cy_mm": 35.35, "alpha_rad": 0.002,
+                   "X0": 5.0, "Y0": -8.0, "Z0": 150.0, "omega_deg": 6.0, "phi_deg": -4.0, "kappa_deg": 25.0,
+                   "width_px": 1600, "height_px": 1200, "pixel_pitch_mm": 0.02},
+        "targets": {"kind": "disc", "size": 1.2, "normal": "camera", "points": pts},
+        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
+SCENES = {"seed-exp1": lambda: seed_scene_dict("exp1"), "seed-exp2": lambda: seed_scene_dict("exp2"),
+          "closerange-aruco": closerange_aruco, "skew-camera": skew_camera}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "scenes"))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, make in SCENES.items():
+        data = make()
+        validate(data, name)
+        (out / f"{name}.json").write_text(dumps(data))
+        print(f"wrote {out / (name + '.json')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

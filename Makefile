@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: venv check test bench plot clean
+.PHONY: venv check test tables bench plot scenes clean
 
 venv: $(STAMP)
 
@@ -15,15 +15,22 @@ $(STAMP): requirements.txt pyproject.toml
 	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-# The main job.
+# The main job: the Blender closed loop on the built-in default scene (the seed's Exp. 1).
 check: $(STAMP)
-	$(BIN)/dltlab tables
+	$(BIN)/dltlab check --out out/check
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/core_throughput.py
+	$(BIN)/python benchmarks/accuracy.py
+
+tables: $(STAMP)
+	$(BIN)/dltlab tables
+
+scenes: $(STAMP)
+	$(BIN)/python scripts/make_scenes.py
 
 plot: $(STAMP)
 	$(BIN)/python scripts/pp_offset_monte_carlo.py --out pp_offset.png

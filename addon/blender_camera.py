@@ -10,7 +10,7 @@ Native camera (Blender's own perspective camera; its view plane, as Blender comp
 in BKE_camera_params_compute_viewplane):
     ycor = pixel_aspect_y / pixel_aspect_x
     fit  = HORIZONTAL, VERTICAL, or for AUTO: HORIZONTAL when aspx W >= aspy H
-    size = sensor_height if fit is VERTICAL else sensor_width
+    size = sensor_height if the *declared* fit is VERTICAL else sensor_width (AUTO too)
     viewfac = W if fit is HORIZONTAL else ycor H
     pixel width = size / (lens viewfac) at unit distance; pixel height = ycor times that
     principal point = -(shift_x viewfac, shift_y viewfac / ycor) pixels from the centre
@@ -93,7 +93,8 @@ def read_native_iop(cam_obj, scene, pitch_mm) -> Iop:
     if cam.type != "PERSP":
         raise InputError(f"camera {cam_obj.name!r} is {cam.type}; a perspective camera is needed")
     fit, W, H, ycor = _fit(cam, scene)
-    size = cam.sensor_height if fit == "VERTICAL" else cam.sensor_width
+    # the sensor size follows the declared fit (AUTO uses the width), viewfac the computed one
+    size = cam.sensor_height if cam.sensor_fit == "VERTICAL" else cam.sensor_width
     viewfac = W if fit == "HORIZONTAL" else ycor * H
     if cam.lens_unit == "FOV":
         lens = 0.5 * size / math.tan(0.5 * cam.angle)  # the same number Blender derives

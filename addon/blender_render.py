@@ -7,9 +7,27 @@ Workbench (flat lighting, material/texture colour, 32 AA samples) is a fast prev
 sub-pixel behaviour differs (FIELD_NOTES: about -0.08 px in v), measure each engine.
 """
 
+import contextlib
+import os
+import sys
 import time
 
 import bpy
+
+
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Send what Blender's C code prints (render progress) to stderr, so stdout stays ours
+    (``--json`` prints one object there). Works at the file-descriptor level."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
@@ -33,7 +51,8 @@ def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
     scene.sequencer_colorspace_settings.name = "Non-Color"
     world = scene.world or bpy.data.worlds.new("dltlab world")
     scene.world = world
-    world.use_nodes = True
+    if world.node_tree is None:  # Blender 5 worlds have node trees; use_nodes is deprecated
+        world.use_nodes = True
     bg = world.node_tree.nodes.get("Background")
     if bg is not None:
         bg.inputs["Color"].default_value = (0, 0, 0, 1)
@@ -70,6 +89,7 @@ def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
 def render_still(scene, path):
     """Render the scene's camera to ``path`` (16-bit PNG). Returns the render call's seconds."""
     scene.render.filepath = str(path)
-    t = time.perf_counter()
-    bpy.ops.render.render(write_still=True)
-    return time.perf_counter() - t
+    with stdout_to_stderr():
+        t = time.perf_counter()
+        bpy.ops.render.render(write_still=True)
+        return time.perf_counter() - t

@@ -21,6 +21,7 @@ from .core import Eop, decompose, estimate_dlt, refine
 from .core.analysis import condition_numbers, normal_angles_deg
 from .core.collinearity import project
 from .core.dlt import dlt_project
+from .core.targets import eccentricity
 from .core.errors import InputError
 from .core.frames import comparator_to_pixel, pixel_to_comparator
 
@@ -52,7 +53,8 @@ def build_blender_scene(sc):
 
     from . import blender_camera, blender_render, blender_targets
 
-    bpy.ops.wm.read_factory_settings(use_empty=True)
+    with blender_render.stdout_to_stderr():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     cam = blender_camera.new_camera(scene)
     if sc.needs_custom_camera():
@@ -76,6 +78,7 @@ def detect_targets(sc, img, truth_iop):
     """Detections in pixels. Discs are matched by prediction from the *approximate* EOP."""
     if sc.target_kind == "aruco":
         return detect.detect_aruco(img, sc.dictionary, sc.ids)
+    # discs: correspondence by prediction from an approximate camera
     approx = approximate_eop(sc)
     proj = project(sc.points, sc.iop, approx)
     pred = np.full((len(sc.points), 2), -1e6)
@@ -93,12 +96,26 @@ def detect_targets(sc, img, truth_iop):
     return detect.detect_discs(img, sc.ids, pred, refine=second_pass)
 
 
-def analyse(sc, ids, uv, truth_iop, truth_eop):
+def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True):
     """Estimate, decompose and refine from pixel observations; compare with the truth."""
     index = {pid: k for k, pid in enumerate(sc.ids)}
     X = sc.points[[index[i] for i in ids]]
     xy = pixel_to_comparator(uv, sc.width_px, sc.height_px, sc.pitch_mm)
     est = estimate_dlt(X, xy, method="normalized", ids=ids)
+    ecc_px = np.zeros((len(ids), 2))
+    if sc.target_kind == "disc" and correct_eccentricity:
+        # a disc's centroid is its ellipse's centre, not the image of its centre: correct
+        # with the estimated DLT and the declared target geometry, then re-estimate
+        normals = np.array([sc.point_normals[index[i]] if sc.point_normals[index[i]] is not None else
+                            (sc.eop.centre - X[k] if isinstance(sc.target_normal, str) else sc.target_normal)
+                            for k, i in enumerate(ids)])
+        xy_raw = xy
+        for _ in range(2):
+            ecc = eccentricity(est.L, X, normals, sc.target_size / 2)
+            xy = xy_raw - ecc
+            est = estimate_dlt(X, xy, method="normalized", ids=ids)
+        ecc_px = ecc / sc.pitch_mm * [1, -1]
+        uv = uv - ecc_px
     methods = {m: decompose(est.L, m, XYZ=X) for m in ("closed_form", "factorization", "rq")}
     start = methods["closed_form"]
     ref = refine(X, xy, start.iop(), start.eop())
@@ -119,6 +136,8 @@ def analyse(sc, ids, uv, truth_iop, truth_eop):
                          "cond_D": float(cn["cond_D"]), "cond_D_unit_rows": float(cn["cond_D_unit_rows"])},
         "residuals": [{"id": i, "du_px": float(r[0]), "dv_px": float(r[1])} for i, r in zip(ids, res)],
         "detection_rms_px": float(np.sqrt((res ** 2).sum(1).mean())),
+        "eccentricity_correction_max_px": float(np.linalg.norm(ecc_px, axis=1).max()),
+        "detection_rms_uncorrected_px": float(np.sqrt(((res + ecc_px) ** 2).sum(1).mean())),
         "detection_max_px": float(np.linalg.norm(res, axis=1).max()),
         "uv_true": uv_true,
     }
@@ -166,7 +185,7 @@ def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, s
         if len(det.ids) < 6:
             raise InputError(f"{sc.name}: only {len(det.ids)} targets detected (missing {det.missing}, "
                              f"duplicated {det.duplicated}, ambiguous {det.ambiguous}); the DLT needs 6")
-        a = analyse(sc, det.ids, det.uv, truth_iop, truth_eop)
+        a = analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free)
         failures = [f"{k}: |error| {abs(r['error']):.3g} > {sc.sigma_factor} x sigma {r['sigma']:.3g}"
                     for k, r in a["parameters"].items() if not r["pass"]]
         if not noise_free and a["detection_rms_px"] > sc.detection_rms_px:

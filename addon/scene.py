@@ -227,13 +227,15 @@ def load(path):
         raise InputError(f"scene {path} is not a UTF-8 text file") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
+    except InputError as exc:
+        raise InputError(f"scene {path}: {str(exc).removeprefix('scene: ')}") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"scene {path}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
     return validate(data, source=str(path))
 
 
 def _reject_constant(name):
-    raise InputError(f"scene: {name} is not a finite number")
+    raise InputError(f"scene: {name} is not a finite number; JSON numbers must be finite")
 
 
 def dumps(data):

@@ -1,0 +1,40 @@
+"""Images of circular targets: the eccentricity of a disc's centroid.
+
+A disc of radius r, centre C and unit normal n images, under a projection P (3, 4), as an
+ellipse whose centre is not the image of C (the eccentricity error: it grows with
+(r/d)^2 and the viewing angle). In plane coordinates (s, t) with X = C + s a + t b
+(a, b orthonormal, perpendicular to n) the circle is the conic Q = diag(1, 1, -r^2); the
+plane-to-image homography is H = P [a b C; 0 0 1], the image conic Q' = H^-T Q H^-1, and
+the ellipse centre is -A^-1 q for Q' = [[A, q], [q^T, w]]. The centroid of a uniformly
+bright filled ellipse is its centre.
+"""
+
+import numpy as np
+
+from ._validate import as_points
+from .dlt import dlt_matrix, dlt_project
+
+
+def disc_image_centres(L, centres, normals, radius):
+    """Ellipse centres (N, 2) of discs (centres (N, 3), normals (N, 3), radius) under L (11,)."""
+    P = dlt_matrix(L)
+    C = as_points(centres, 3, "disc centres")
+    n = as_points(normals, 3, "disc normals")
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    a = np.cross(n, helper)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = np.cross(n, a)
+    out = np.empty((len(C), 2))
+    Q = np.diag([1.0, 1.0, -radius ** 2])
+    for i in range(len(C)):
+        H = P @ np.array([[*a[i], 0.0], [*b[i], 0.0], [*C[i], 1.0]]).T
+        Hi = np.linalg.inv(H)
+        Qi = Hi.T @ Q @ Hi
+        out[i] = -np.linalg.solve(Qi[:2, :2], Qi[:2, 2])
+    return out
+
+
+def eccentricity(L, centres, normals, radius):
+    """Ellipse centre minus the image of the disc centre, (N, 2), in image units."""
+    return disc_image_centres(L, centres, normals, radius) - dlt_project(L, centres)

@@ -237,26 +237,38 @@ def detect_aruco(img, dictionary, ids_expected):
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+    # the default (0.05) drops some small markers next to a nested candidate; nested
+    # candidates of one marker are merged below instead
+    params.minMarkerDistanceRate = 0.01
     detector = cv2.aruco.ArucoDetector(d, params)
     img8 = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
     corners, found, _ = detector.detectMarkers(img8)
     found = [] if found is None else [int(i) for i in found.ravel()]
     expected = set(int(i) for i in ids_expected)
-    counts = {}
-    for i in found:
-        counts[i] = counts.get(i, 0) + 1
+    groups = {}
+    for c, i in zip(corners, found):
+        groups.setdefault(i, []).append(c.reshape(4, 2).astype(np.float64))
     det = Detections([], np.zeros((0, 2)))
-    det.duplicated = sorted(i for i, n in counts.items() if n > 1)
-    strays = sorted(i for i in counts if i not in expected)
+    strays = sorted(i for i in groups if i not in expected)
     if strays:
         det.notes.append(f"ids not in the scene ignored: {strays}")
+    chosen, dups = {}, []
+    for i, cands in groups.items():
+        if i not in expected:
+            continue
+        size = max(np.linalg.norm(c[0] - c[2]) for c in cands)
+        centres = np.array([c.mean(axis=0) for c in cands])
+        if np.linalg.norm(centres - centres[0], axis=1).max() > 0.25 * size:
+            dups.append(i)           # the same id at two places: two markers, not guessed
+            continue
+        # candidates at one place are nested contours of one marker: the outer one is the
+        # black square's edge
+        chosen[i] = max(cands, key=lambda c: cv2.contourArea(c.astype(np.float32)))
+    det.duplicated = sorted(dups)
     uv = {}
     cells = d.markerSize + 2
     fallback = []
-    for c, i in zip(corners, found):
-        if counts[i] > 1 or i not in expected:
-            continue
-        raw = c.reshape(4, 2).astype(np.float64)
+    for i, raw in chosen.items():
         edges = refine_marker_corners(img, raw, cells)
         start = raw if edges is None else edges
         centre = marker_centre_ecc(img, d, i, start, cells)

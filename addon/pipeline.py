@@ -20,7 +20,7 @@ from . import detect, report
 from .core import Eop, decompose, estimate_dlt, refine
 from .core.analysis import condition_numbers, normal_angles_deg
 from .core.collinearity import project
-from .core.dlt import dlt_project
+from .core.dlt import dlt_from_orientation, dlt_project
 from .core.targets import eccentricity
 from .core.errors import InputError
 from .core.frames import comparator_to_pixel, pixel_to_comparator
@@ -202,6 +202,7 @@ def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, s
             "approximate_orientation": {"angle_deg": sc.approx_angle_deg, "position": sc.approx_position,
                                         "seed": sc.approx_seed},
             "origin": sc.origin.tolist(),
+            "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
             **{k: v for k, v in a.items() if k != "uv_true"},
         }
         names = ["report.md", "report.json"]

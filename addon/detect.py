@@ -63,7 +63,7 @@ def find_blobs(img, threshold=0.25, min_area=4):
     mask = (img > threshold).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     H, W = img.shape
-    grown = cv2.dilate(labels.astype(np.float32), np.ones((5, 5), np.uint8))  # label ring of 2 px
+    ring = np.ones((5, 5), np.uint8)  # grow each component by 2 px to take in its rim
     out, areas = [], []
     for k in range(1, n):
         x, y, w, h, area = stats[k]
@@ -73,7 +73,9 @@ def find_blobs(img, threshold=0.25, min_area=4):
             continue
         x0, y0, x1, y1 = max(0, x - 3), max(0, y - 3), min(W, x + w + 3), min(H, y + h + 3)
         win = img[y0:y1, x0:x1]
-        sel = (labels[y0:y1, x0:x1] == k) | ((grown[y0:y1, x0:x1] == k) & (labels[y0:y1, x0:x1] == 0))
+        lab = labels[y0:y1, x0:x1]
+        grown = cv2.dilate((lab == k).astype(np.uint8), ring).astype(bool)
+        sel = (lab == k) | (grown & (lab == 0))
         wgt = np.where(sel, win, 0.0).astype(np.float64)
         s = wgt.sum()
         yy, xx = np.mgrid[y0:y1, x0:x1]

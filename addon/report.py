@@ -95,7 +95,7 @@ def overlay(img, ids, uv_detected, uv_true, path, max_arrow_px=40.0):
                     0.5 * scale, (255, 255, 0), scale, cv2.LINE_AA)
     cv2.putText(rgb, f"residual vectors (detected - true) x{factor:g}", (20 * scale, 40 * scale),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.8 * scale, (0, 0, 255), 2 * scale, cv2.LINE_AA)
-    if not cv2.imwrite(str(path), rgb):
+    if not cv2.imwrite(str(path), rgb, [cv2.IMWRITE_PNG_COMPRESSION, 1]):  # fast: it is a preview
         raise OSError(f"cannot write {path}")
     return factor
 

@@ -74,7 +74,7 @@ def build_blender_scene(sc):
     return scene, cam
 
 
-def detect_targets(sc, img, truth_iop):
+def detect_targets(sc, img):
     """Detections in pixels. Discs are matched by prediction from the *approximate* EOP."""
     if sc.target_kind == "aruco":
         return detect.detect_aruco(img, sc.dictionary, sc.ids)
@@ -180,7 +180,7 @@ def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, s
             t_render = blender_render.render_still(bscene, staging / "render.png")
             _log(progress, f"rendered in {t_render:.2f} s; detecting targets")
             img = detect.read_image(staging / "render.png")
-            det = detect_targets(sc, img, truth_iop)
+            det = detect_targets(sc, img)
         _log(progress, f"detected {len(det.ids)} of {len(sc.ids)}; estimating the DLT, decomposing, refining")
         if len(det.ids) < 6:
             raise InputError(f"{sc.name}: only {len(det.ids)} targets detected (missing {det.missing}, "

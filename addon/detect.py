@@ -21,10 +21,11 @@ the close-range field), so:
      sub-pixel step positions along its normal (``_step_edges``: the area under the step,
      which a symmetric pixel filter leaves on the edge); the lines meet at the corners
      (0.031 px RMS for the centre by diagonals, 16 samples);
-  2. from those corners, the whole ideal marker pattern (every cell edge) is aligned to
-     the image with cv2.findTransformECC (homography); the target point is the image of
-     the pattern's centre (0.019 px RMS, 16 samples). Where ECC does not converge the
-     diagonals of step 1 are used, and the report says so.
+  2. from those corners, the whole ideal marker pattern (every cell edge, the quiet zone
+     and one cell of the black background around it) is aligned to the image with
+     cv2.findTransformECC (homography); the target point is the image of the pattern's
+     centre (0.014 px RMS at 16 samples, 0.0054 px at 64). Where ECC does not converge
+     the diagonals of step 1 are used, and the report says so.
 An id seen twice is *duplicated* and dropped.
 """
 
@@ -215,13 +216,19 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
     k = TEMPLATE_CELL_PX
     pattern = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * k, borderBits=1)
     T = np.pad(pattern, k, constant_values=255).astype(np.float32) / 255.0
+    # One cell of the black background around the white quiet zone: without it the
+    # template's outer ring (white) meets the image's blurred quiet-zone edge, which
+    # biased the centre (0.0128 -> 0.0047 px RMS at 64 samples on the close-range field).
+    T = np.pad(T, k, constant_values=0.0)
     n = T.shape[0]
-    # template pixel centres are at integer positions, so the square's corners are at k - 0.5
-    src = np.array([[k, k], [n - k, k], [n - k, n - k], [k, n - k]], np.float32) - 0.5
+    b = 2 * k  # the black square's corners, in template pixels (centres at integers: - 0.5)
+    src = np.array([[b, b], [n - b, b], [n - b, n - b], [b, n - b]], np.float32) - 0.5
     H0 = cv2.getPerspectiveTransform(src, corners.astype(np.float32)).astype(np.float32)
     try:
+        # started from the edge-fitted corners it converges in a few steps: 30 iterations
+        # gave the same centres as 200 (0.0137 / 0.0054 px at 16 / 64 samples) in a third of the time
         _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
-                                    (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 200, 1e-7), None, 1)
+                                    (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 1e-6), None, 1)
     except cv2.error:
         return None
     c = H.astype(np.float64) @ np.array([(n - 1) / 2, (n - 1) / 2, 1.0])

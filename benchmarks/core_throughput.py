@@ -8,7 +8,7 @@ then times, in one run:
 It prints both times, the maximum relative differences of K, R and the perspective
 centre, and as its last line speedup_vs_cv2=<cv2 time per camera / ours per camera>.
 
-    python benchmarks/core_throughput.py [--cameras 100000] [--repeat 3]
+    python benchmarks/core_throughput.py [--cameras 100000] [--repeat 7]
 """
 
 import argparse
@@ -41,7 +41,7 @@ def make_cameras(M, n, rng):
 
 def ours(XYZ, xy, threads=None):
     L = estimate_dlt_batch(XYZ, xy, threads=threads)
-    return decompose(L, "closed_form", XYZ=XYZ)
+    return decompose(L, "closed_form", XYZ=XYZ, threads=threads)
 
 
 def with_cv2(P):
@@ -55,16 +55,20 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cameras", type=int, default=100_000)
     ap.add_argument("--points", type=int, default=12)
-    ap.add_argument("--repeat", type=int, default=3, help="best of this many timed runs")
+    ap.add_argument("--repeat", type=int, default=7, help="best of this many interleaved timed runs")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     rng = np.random.default_rng(a.seed)
     XYZ, xy, P = make_cameras(a.cameras, a.points, rng)
 
-    t_serial = min(_timed(ours, XYZ, xy, 1)[0] for _ in range(a.repeat))
-    t_ours = min(_timed(ours, XYZ, xy)[0] for _ in range(a.repeat))
+    # interleaved, so that both see the same machine (this one is a shared VM), best of each
+    t_serial, t_ours, t_cv = [], [], []
+    for _ in range(a.repeat):
+        t_serial.append(_timed(ours, XYZ, xy, 1)[0])
+        t_ours.append(_timed(ours, XYZ, xy)[0])
+        t_cv.append(_timed(with_cv2, P)[0])
+    t_serial, t_ours, t_cv = min(t_serial), min(t_ours), min(t_cv)
     _, d = _timed(ours, XYZ, xy)
-    t_cv = min(_timed(with_cv2, P)[0] for _ in range(a.repeat))
     _, cv = _timed(with_cv2, P)
 
     K_cv = np.array([k / k[2, 2] for k, _, _ in cv])

@@ -48,7 +48,9 @@ RQ decomposition: D = U Q (U upper triangular, Q orthogonal), computed from nump
   slides' signs.
 """
 
-from dataclasses import dataclass
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -154,12 +156,7 @@ def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
 
 def _finish(method, rule, lam, K, Dinv, X0, **raw):
     R = lam[..., None, None] * (Dinv @ K)
-    det = _det3(R)
-    if np.any(det < 0):
-        hint = (" (the 'origin' rule assumes the ground origin is in front of the camera)"
-                if rule == "origin" else " (mirrored ground or image axes?)")
-        raise ReflectionError(f"{method} with sign rule '{rule}' gives a reflection, det R = "
-                              f"{float(np.min(det)):.6f}: no proper rotation fits this DLT{hint}")
+    _check_proper(method, rule, _det3(R))
     return Decomposition(method, rule, lam, K, R, X0, **raw)
 
 
@@ -170,25 +167,57 @@ def _sqrt_checked(v, what):
 
 
 def decompose_closed_form(L, sign_rule=None, XYZ=None) -> Decomposition:
-    """Approach 1 of the slides (module docstring)."""
-    P, D = _split(L)
-    Dinv = _inv_checked(D)
-    X0 = _centre(P, Dinv)
-    l1, l2, l3 = D[..., 0, :], D[..., 1, :], D[..., 2, :]
-    lam2 = (l3 * l3).sum(-1)
-    xp = (l1 * l3).sum(-1) / lam2
-    yp = (l2 * l3).sum(-1) / lam2
-    cy = _sqrt_checked((l2 * l2).sum(-1) / lam2 - yp ** 2, "(L5^2+L6^2+L7^2)/lambda^2 - yp^2")
-    acx = ((l1 * l2).sum(-1) / lam2 - xp * yp) / cy
-    cx = _sqrt_checked((l1 * l1).sum(-1) / lam2 - acx ** 2 - xp ** 2,
+    """Approach 1 of the slides (module docstring). Computed camera-last (every quantity
+    an (M,) vector), which is what makes large batches fast; any leading shape works."""
+    L = np.asarray(L, dtype=float)
+    P = dlt_matrix(L)
+    shape = L.shape[:-1]
+    v = L.reshape(-1, 11).T                               # (11, M): L1..L11
+    (d00, d01, d02, l4, d10, d11, d12, l8, d20, d21, d22) = v
+    co00, co01, co02 = d11 * d22 - d12 * d21, d12 * d20 - d10 * d22, d10 * d21 - d11 * d20
+    det = d00 * co00 + d01 * co01 + d02 * co02
+    scale = np.abs(v[[0, 1, 2, 4, 5, 6, 8, 9, 10]]).max(axis=0) ** 3
+    if np.any(np.abs(det) <= 1e-14 * scale):
+        raise InputError("D = [[L1 L2 L3] [L5 L6 L7] [L9 L10 L11]] is singular: not a camera")
+    r = 1.0 / det
+    Di = [[co00 * r, (d02 * d21 - d01 * d22) * r, (d01 * d12 - d02 * d11) * r],
+          [co01 * r, (d00 * d22 - d02 * d20) * r, (d02 * d10 - d00 * d12) * r],
+          [co02 * r, (d01 * d20 - d00 * d21) * r, (d00 * d11 - d01 * d10) * r]]
+    X0 = [-(Di[i][0] * l4 + Di[i][1] * l8 + Di[i][2]) for i in range(3)]   # -D^-1 [L4, L8, 1]
+    lam2 = d20 * d20 + d21 * d21 + d22 * d22
+    xp = (d00 * d20 + d01 * d21 + d02 * d22) / lam2
+    yp = (d10 * d20 + d11 * d21 + d12 * d22) / lam2
+    cy = _sqrt_checked((d10 * d10 + d11 * d11 + d12 * d12) / lam2 - yp ** 2, "(L5^2+L6^2+L7^2)/lambda^2 - yp^2")
+    acx = ((d00 * d10 + d01 * d11 + d02 * d12) / lam2 - xp * yp) / cy
+    cx = _sqrt_checked((d00 * d00 + d01 * d01 + d02 * d02) / lam2 - acx ** 2 - xp ** 2,
                        "(L1^2+L2^2+L3^2)/lambda^2 - (alpha cx)^2 - xp^2")
     sign, rule = lambda_sign(L, sign_rule, XYZ, P)
-    lam = sign * np.sqrt(lam2)
-    K = np.zeros(D.shape)
-    K[..., 0, 0], K[..., 0, 1], K[..., 0, 2] = -cx, -acx, xp
-    K[..., 1, 1], K[..., 1, 2] = -cy, yp
-    K[..., 2, 2] = 1.0
-    return _finish("closed_form", rule, lam, K, Dinv, X0)
+    lam = np.asarray(sign, dtype=float).reshape(-1) * np.sqrt(lam2)
+    # R = lambda D^-1 K with K = [[-cx, -acx, xp], [0, -cy, yp], [0, 0, 1]]
+    R = np.empty((3, 3) + lam.shape)
+    for i in range(3):
+        R[i, 0] = -lam * Di[i][0] * cx
+        R[i, 1] = -lam * (Di[i][0] * acx + Di[i][1] * cy)
+        R[i, 2] = lam * (Di[i][0] * xp + Di[i][1] * yp + Di[i][2])
+    detR = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    _check_proper("closed_form", rule, detR)
+    K = np.zeros((3, 3) + lam.shape)
+    K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2], K[2, 2] = -cx, -acx, xp, -cy, yp, 1.0
+
+    def stacked(A):  # (3, 3, M) -> shape + (3, 3)
+        return np.moveaxis(A, -1, 0).reshape(shape + (3, 3))
+
+    return Decomposition("closed_form", rule, lam.reshape(shape), stacked(K), stacked(R),
+                         np.array(X0).T.reshape(shape + (3,)))
+
+
+def _check_proper(method, rule, det):
+    if np.any(det < 0):
+        hint = (" (the 'origin' rule assumes the ground origin is in front of the camera)"
+                if rule == "origin" else " (mirrored ground or image axes?)")
+        raise ReflectionError(f"{method} with sign rule '{rule}' gives a reflection, det R = "
+                              f"{float(np.min(det)):.6f}: no proper rotation fits this DLT{hint}")
 
 
 def naive_cholesky_factor(L):
@@ -244,8 +273,33 @@ _BY_NAME = {"closed_form": decompose_closed_form, "factorization": decompose_fac
             "rq": decompose_rq}
 
 
-def decompose(L, method="closed_form", sign_rule=None, XYZ=None) -> Decomposition:
-    """Dispatch to one of METHODS."""
+BATCH_CHUNK = 16384  # cameras per chunk when a large batch is split over threads
+
+
+def decompose(L, method="closed_form", sign_rule=None, XYZ=None, threads=None) -> Decomposition:
+    """Dispatch to one of METHODS. A batch (M, 11) larger than two chunks is decomposed
+    in cache-sized chunks on ``threads`` threads (default one per CPU); numpy releases
+    the GIL, and the results are the same as in one piece."""
     if method not in _BY_NAME:
         raise InputError(f"unknown decomposition method {method!r}; choose one of {METHODS}")
-    return _BY_NAME[method](L, sign_rule=sign_rule, XYZ=XYZ)
+    fn = _BY_NAME[method]
+    L = np.asarray(L, dtype=float)
+    if L.ndim != 2 or len(L) <= 2 * BATCH_CHUNK:
+        return fn(L, sign_rule=sign_rule, XYZ=XYZ)
+    if threads is None:
+        threads = os.cpu_count() or 1
+    starts = range(0, len(L), BATCH_CHUNK)
+
+    def part(s):
+        pts = None if XYZ is None else np.asarray(XYZ)[s:s + BATCH_CHUNK]
+        return fn(L[s:s + BATCH_CHUNK], sign_rule=sign_rule, XYZ=pts)
+
+    if threads <= 1:
+        parts = [part(s) for s in starts]
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            parts = list(pool.map(part, starts))
+    first = parts[0]
+    join = {f.name: (None if getattr(first, f.name) is None else np.concatenate([getattr(p, f.name) for p in parts]))
+            for f in fields(Decomposition) if f.name not in ("method", "sign_rule")}
+    return Decomposition(first.method, first.sign_rule, **join)

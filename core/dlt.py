@@ -252,14 +252,15 @@ def estimate_dlt(XYZ, xy, method="normalized", ids=None) -> DltEstimate:
     return DltEstimate(L, method, residuals, sigma0, cov, cond, notes)
 
 
-BATCH_CHUNK = 2048  # cameras per pass: keeps the working set in cache
+BATCH_CHUNK = 8192  # cameras per pass: keeps the working set in cache
 
 
 def estimate_dlt_batch(XYZ, xy, threads=None):
     """Batched "normalized" estimate: XYZ (M, N, 3), xy (M, N, 2) -> L (M, 11).
 
     The same estimator as ``estimate_dlt(method="normalized")``, solved for all cameras
-    at once: in the conditioned frame the L12 = 1 normal equations have the block form
+    at once: in the centred frame (see ``_centre_last``) the L12 = 1 normal equations
+    have the block form
         [[S, 0, -Gx], [0, S, -Gy], [-Gx^T, -Gy^T, H]] [a; b; c] = [hx; hy; -g]
     with S = sum p p^T (p = (X, Y, Z, 1); block diagonal because the centroid is 0),
     Gx = sum x p q^T, Gy = sum y p q^T, H = sum (x^2 + y^2) q q^T, q = (X, Y, Z), so
@@ -291,66 +292,96 @@ def estimate_dlt_batch(XYZ, xy, threads=None):
     return finite(L, "estimated DLT")
 
 
-def _condition_fm(pts):
-    """Feature-major Hartley conditioning: pts (M, n, d) -> (scaled (M, d, n), s (M,), c (M, d))."""
-    fm = np.ascontiguousarray(np.moveaxis(pts, -1, 1))
-    c = fm.sum(axis=-1) / fm.shape[-1]
-    centred = fm - c[:, :, None]
-    r2 = centred[:, 0] ** 2
-    for k in range(1, fm.shape[1]):
-        r2 += centred[:, k] ** 2
-    s = np.sqrt(fm.shape[1]) * fm.shape[-1] / np.sqrt(r2).sum(axis=-1)
-    centred *= s[:, None, None]
-    return centred, s, c
+def _centre_last(pts):
+    """Camera-last centring: pts (M, n, d) -> (centred (d, n, M), centroid (M, d)).
+
+    Only the centring defines the "normalized" estimator: the L12 = 1 least squares in a
+    translated frame is invariant to isotropic scaling of either frame, and the adjugate
+    solves below are scale-covariant, so the batch skips Hartley's scaling pass. The
+    camera axis goes last so that every elementwise loop runs over cameras, not over the
+    few points of one camera (5x faster here)."""
+    t = np.ascontiguousarray(pts.transpose(2, 1, 0))
+    c = t.mean(axis=1)
+    return t - c[:, None, :], c.T
 
 
 def _estimate_chunk(XYZ, xy, first):
     M, n = XYZ.shape[:2]
-    q, sU, cU = _condition_fm(XYZ)                        # (M, 3, n)
-    m, sT, cT = _condition_fm(xy)                         # (M, 2, n)
-    x, y = m[:, 0], m[:, 1]
-    W = np.empty((M, 4, n))
-    W[:, 0], W[:, 1], W[:, 2] = 1.0, x, y
-    np.add(x * x, y * y, out=W[:, 3])
-    F = np.empty((M, 10, n))
-    F[:, 0] = 1.0
-    F[:, 1:4] = q
+    q, cU = _centre_last(XYZ)                            # (3, n, M)
+    m, cT = _centre_last(xy)                             # (2, n, M)
+    W = np.empty((4, n, M))                              # weights 1, x, y, x^2 + y^2
+    W[0], W[1], W[2] = 1.0, m[0], m[1]
+    np.add(m[0] * m[0], m[1] * m[1], out=W[3])
+    F = np.empty((10, n, M))                             # features 1, q, q q^T (6)
+    F[0] = 1.0
+    F[1:4] = q
     for k, (i, j) in enumerate(_PAIRS):
-        np.multiply(q[:, i], q[:, j], out=F[:, 4 + k])
-    mom = W @ np.swapaxes(F, 1, 2)                       # (M, 4, 10)
+        np.multiply(q[i], q[j], out=F[4 + k])
+    mom = np.einsum("anm,bnm->abm", W, F)               # (4, 10, M): sum_n w_a f_b
 
-    def sym(w):  # sum w q q^T as (M, 3, 3)
-        return mom[:, w, 4:][:, _SYM]
+    # The 3x3 algebra, camera-last: each entry is an (M,) vector (nested lists).
+    def sym(w):
+        return [[mom[w, 4 + _SYM[i][j]] for j in range(3)] for i in range(3)]
 
     C, Gx, Gy, H = sym(0), sym(1), sym(2), sym(3)       # S = diag-block(C, n)
-    hx_q, hy_q, g = mom[:, 1, 1:4], mom[:, 2, 1:4], mom[:, 3, 1:4]  # hx_q = Gx's row of 1s
-    hx_1, hy_1 = mom[:, 1, 0], mom[:, 2, 0]
+    hx, hy, g = mom[1, 1:4], mom[2, 1:4], mom[3, 1:4]   # hx = Gx's row of 1s
+    hx1, hy1 = mom[1, 0], mom[2, 0]
+    detC = (C[0][0] * (C[1][1] * C[2][2] - C[1][2] * C[2][1])
+            - C[0][1] * (C[1][0] * C[2][2] - C[1][2] * C[2][0])
+            + C[0][2] * (C[1][0] * C[2][1] - C[1][1] * C[2][0]))
     # det C / (tr C)^3 is a cheap flatness measure (0 for a plane, 1/27 for a ball); a
     # per-camera eigen-decomposition would cost more than the whole estimate.
-    detC = _det3(C)
-    flat = detC / (C[:, 0, 0] + C[:, 1, 1] + C[:, 2, 2]) ** 3
+    flat = detC / (C[0][0] + C[1][1] + C[2][2]) ** 3
     if np.any(flat <= PLANARITY_TOL ** 2):
         bad = first + np.flatnonzero(flat <= PLANARITY_TOL ** 2)
         raise DegenerateError(f"coplanar or collinear control in camera(s) {bad[:10].tolist()}")
-    Ci = _inv3(C, detC)
-    CiGx, CiGy = Ci @ Gx, Ci @ Gy                       # Gx, Gy are symmetric here
-    Sch = (H - Gx @ CiGx - Gy @ CiGy
-           - (hx_q[:, :, None] * hx_q[:, None, :] + hy_q[:, :, None] * hy_q[:, None, :]) / n)
-    rhs = (-g + (CiGx * hx_q[:, :, None]).sum(1) + (CiGy * hy_q[:, :, None]).sum(1)
-           + (hx_q * hx_1[:, None] + hy_q * hy_1[:, None]) / n)
-    c = (_inv3(Sch) @ rhs[:, :, None])[..., 0]
-    a_q = (Ci @ (hx_q + (Gx @ c[:, :, None])[..., 0])[:, :, None])[..., 0]
-    b_q = (Ci @ (hy_q + (Gy @ c[:, :, None])[..., 0])[:, :, None])[..., 0]
-    Pn = np.empty((M, 3, 4))
-    Pn[:, 0, :3], Pn[:, 0, 3] = a_q, (hx_1 + (hx_q * c).sum(1)) / n
-    Pn[:, 1, :3], Pn[:, 1, 3] = b_q, (hy_1 + (hy_q * c).sum(1)) / n
-    Pn[:, 2, :3], Pn[:, 2, 3] = c, 1.0
-    # P = T^-1 Pn U with U = [[sU I, -sU cU], [0, 1]] and T^-1 = [[I / sT, cT], [0, 1]]
-    P = np.empty_like(Pn)
-    P[:, :, :3] = Pn[:, :, :3] * sU[:, None, None]
-    P[:, :, 3] = Pn[:, :, 3] - (P[:, :, :3] * cU[:, None, :]).sum(-1)
-    P[:, :2] = P[:, :2] / sT[:, None, None] + cT[:, :, None] * P[:, 2:3]
-    return dlt_from_matrix(P)
+    Ci, _ = _inv3_soa(C)
+    CiGx, CiGy = _mm_soa(Ci, Gx), _mm_soa(Ci, Gy)
+    GCG_x, GCG_y = _mm_soa(Gx, CiGx), _mm_soa(Gy, CiGy)
+    Sch = [[H[i][j] - GCG_x[i][j] - GCG_y[i][j] - (hx[i] * hx[j] + hy[i] * hy[j]) / n for j in range(3)]
+           for i in range(3)]
+    rhs = [-g[i] + sum(CiGx[j][i] * hx[j] + CiGy[j][i] * hy[j] for j in range(3))
+           + (hx[i] * hx1 + hy[i] * hy1) / n for i in range(3)]
+    Si, _ = _inv3_soa(Sch)
+    c = _mv_soa(Si, rhs)
+    a_q = _mv_soa(Ci, [hx[i] + sum(Gx[i][j] * c[j] for j in range(3)) for i in range(3)])
+    b_q = _mv_soa(Ci, [hy[i] + sum(Gy[i][j] * c[j] for j in range(3)) for i in range(3)])
+    a_1 = (hx1 + sum(hx[j] * c[j] for j in range(3))) / n
+    b_1 = (hy1 + sum(hy[j] * c[j] for j in range(3))) / n
+    P = np.empty((3, 4, M))
+    for r, (row3, r1) in enumerate(((a_q, a_1), (b_q, b_1), (c, 1.0))):
+        for j in range(3):
+            P[r, j] = row3[j]
+        # undo the translations: P = T^-1 Pn U, U = [[I, -cU], [0, 1]], T^-1 = [[I, cT], [0, 1]]
+        P[r, 3] = r1 - sum(row3[j] * cU[:, j] for j in range(3))
+    P[:2] += cT.T[:, None, :] * P[2][None]
+    flat = P.reshape(12, M)
+    p34 = flat[11]
+    if np.any(np.abs(p34) <= 1e-12 * np.abs(flat).max(axis=0)):
+        raise InputError("P[2, 3] is 0 for a camera: the ground origin lies in its principal plane, "
+                         "so L12 = 1 cannot be imposed; translate the ground coordinates")
+    return (flat[:11] / p34).T
+
+
+def _mm_soa(A, B):
+    return [[A[i][0] * B[0][j] + A[i][1] * B[1][j] + A[i][2] * B[2][j] for j in range(3)] for i in range(3)]
+
+
+def _mv_soa(A, v):
+    return [A[i][0] * v[0] + A[i][1] * v[1] + A[i][2] * v[2] for i in range(3)]
+
+
+def _inv3_soa(A):
+    """Inverse (nested lists of (M,) vectors) and determinant of camera-last 3x3 matrices."""
+    (a, b, c), (d, e, f), (g, h, i) = A
+    co00, co01, co02 = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * co00 + b * co01 + c * co02
+    if np.any(det == 0):
+        raise DegenerateError("singular 3x3 system")
+    r = 1.0 / det
+    return [[co00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
+            [co01 * r, (a * i - c * g) * r, (c * d - a * f) * r],
+            [co02 * r, (b * g - a * h) * r, (a * e - b * d) * r]], det
 
 
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))

@@ -47,16 +47,30 @@ def approximate_eop(sc):
 
 
 def build_blender_scene(sc):
-    """A fresh Blender scene with the camera, targets and render settings. Returns
-    (bpy scene, camera object)."""
+    """A fresh Blender scene (factory settings) with the scene file's camera, targets and
+    render settings. Returns (bpy scene, camera object). The command line uses this;
+    the add-on uses ``apply_scene`` on the user's own scene."""
     import bpy
 
-    from . import blender_camera, blender_render, blender_targets
+    from . import blender_render
 
     with blender_render.stdout_to_stderr():
         bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    cam = blender_camera.new_camera(scene)
+    return scene, apply_scene(sc, scene)
+
+
+def apply_scene(sc, scene, cam=None):
+    """Put a validated scene (``scene.Scene``) into a Blender scene: the camera (native, or
+    the custom OSL camera where alpha != 0), the targets and the render settings. Returns
+    the camera object (``cam``, or a new one made the scene's camera)."""
+    import bpy
+
+    from . import blender_camera, blender_render, blender_targets
+
+    if cam is None:
+        cam = blender_camera.new_camera(scene)
+    scene.camera = cam
     if sc.needs_custom_camera():
         if sc.engine != "CYCLES":
             raise InputError(f"{sc.name}: alpha != 0 needs the custom OSL camera, which only Cycles renders")
@@ -71,7 +85,7 @@ def build_blender_scene(sc):
     blender_camera.clip_to(cam, sc.points - sc.origin)
     blender_render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads)
     bpy.context.view_layer.update()
-    return scene, cam
+    return cam
 
 
 def detect_targets(sc, img):
@@ -145,7 +159,8 @@ def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True):
 
 def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, scene_obj=None,
               engine=None, samples=None):
-    """Run the whole loop; returns the report dict (``report["pass"]``). Raises InputError."""
+    """Run the whole loop in a fresh Blender scene; returns the report dict
+    (``report["pass"]``). Raises InputError for bad input."""
     from . import scene as scene_mod
 
     t0 = time.perf_counter()
@@ -157,31 +172,47 @@ def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, s
         data = dict(sc.raw, render={**sc.raw["render"], **({"engine": engine} if engine else {}),
                                     **({"samples": samples} if samples else {})})
         sc = scene_mod.validate(data, sc.name)
+    _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
+                   f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
+    _log(progress, "building the Blender scene (camera, targets, render settings)")
+    bscene, cam = build_blender_scene(sc)
+    steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_file=scene_file, t0=t0)
+    while True:
+        try:
+            msg = next(steps)
+        except StopIteration as done:
+            return done.value
+        _log(progress, msg)
+
+
+def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_file=None, t0=None):
+    """The loop on a Blender scene that already holds ``sc``'s camera and targets, as a
+    generator: it yields a progress message before each stage and returns the report
+    (StopIteration.value). Closing it early (Esc in the add-on) removes the staging folder,
+    so a cancelled run leaves nothing behind."""
+    from . import blender_camera, blender_render
+
+    t0 = time.perf_counter() if t0 is None else t0
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".dltlab-partial-", dir=out_dir))
     try:
-        _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
-                       f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
-        _log(progress, "building the Blender scene (camera, targets, render settings)")
-        bscene, cam = build_blender_scene(sc)
-        from . import blender_camera, blender_render
-
+        yield "reading back Blender's camera"
         truth_iop, truth_eop, model = blender_camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
         t_render = 0.0
         if noise_free:
-            _log(progress, "noise-free: true projections of Blender's camera instead of a render")
+            yield "noise-free: true projections of Blender's camera instead of a render"
             uv_all = comparator_to_pixel(project(sc.points, truth_iop, truth_eop).xy,
                                          sc.width_px, sc.height_px, sc.pitch_mm)
             det = detect.Detections(list(sc.ids), uv_all)
             img = None
         else:
-            _log(progress, "rendering")
+            yield "rendering"
             t_render = blender_render.render_still(bscene, staging / "render.png")
-            _log(progress, f"rendered in {t_render:.2f} s; detecting targets")
+            yield f"rendered in {t_render:.2f} s; detecting targets"
             img = detect.read_image(staging / "render.png")
             det = detect_targets(sc, img)
-        _log(progress, f"detected {len(det.ids)} of {len(sc.ids)}; estimating the DLT, decomposing, refining")
+        yield f"detected {len(det.ids)} of {len(sc.ids)}; estimating the DLT, decomposing, refining"
         if len(det.ids) < 6:
             raise InputError(f"{sc.name}: only {len(det.ids)} targets detected (missing {det.missing}, "
                              f"duplicated {det.duplicated}, ambiguous {det.ambiguous}); the DLT needs 6")
@@ -207,7 +238,7 @@ def run_check(scene_file=None, out_dir="out", noise_free=False, progress=True, s
         }
         names = ["report.md", "report.json"]
         if img is not None:
-            _log(progress, "writing the overlay and the report")
+            yield "writing the overlay and the report"
             rep["overlay_factor"] = report.overlay(img, det.ids, det.uv, a["uv_true"], staging / "overlay.png")
             names = ["render.png", "overlay.png"] + names
         total = time.perf_counter() - t0

@@ -4,7 +4,7 @@ VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 
-.PHONY: venv check test tables bench plot scenes clean
+.PHONY: venv check test tables bench plot scenes addon clean
 
 venv: $(STAMP)
 
@@ -28,6 +28,10 @@ bench: $(STAMP)
 
 tables: $(STAMP)
 	$(BIN)/dltlab tables
+
+# The Blender extension zip (dist/), built with Blender's own extension tool.
+addon: $(STAMP)
+	$(BIN)/python scripts/build_addon.py --out dist
 
 scenes: $(STAMP)
 	$(BIN)/python scripts/make_scenes.py

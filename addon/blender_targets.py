@@ -52,7 +52,8 @@ def _frame(normal, up_hint):
 
 def _emission_material(name, image=None):
     mat = bpy.data.materials.new(name)
-    mat.use_nodes = True
+    if mat.node_tree is None:  # Blender 5 materials come with a node tree; use_nodes is deprecated
+        mat.use_nodes = True
     nt = mat.node_tree
     nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")

@@ -254,24 +254,34 @@ class DLTLAB_OT_save_scene(bpy.types.Operator):
 
 
 class DLTLAB_OT_create_targets(_CameraOperator, bpy.types.Operator):
-    """Create targets seen by the active camera: a grid or random image positions on depth levels"""
+    """Create targets for the active camera: from a scene file's targets, or a grid or random
+    image positions on depth levels"""
 
     bl_idname = "dltlab.create_targets"
     bl_label = "Create targets"
     bl_options = {"REGISTER", "UNDO"}
+
+    filepath: StringProperty(name="Scene file", subtype="FILE_PATH",
+                             description="Take the targets from this scene file (empty: use the generator)")
 
     def execute(self, context):
         from . import blender_scene_io, blender_targets, scene as scene_mod
 
         scene, cam = context.scene, context.active_object
         s = scene.dltlab
-        if not s.far > s.near:
+        if not self.filepath and not s.far > s.near:
             self.report({"ERROR"}, f"the farthest level ({s.far}) must be beyond the nearest ({s.near})")
             return {"CANCELLED"}
         try:
             scene.camera = cam
             base = json.loads(s.scene_json) if s.scene_json else {}
-            points = generate_points(cam.dltlab, s)
+            if self.filepath:
+                src = scene_mod.load(bpy.path.abspath(self.filepath)).raw["targets"]
+                s.target_kind, s.target_size = src["kind"], src["size"]
+                s.dictionary = src.get("dictionary", s.dictionary)
+                points = src["points"]
+            else:
+                points = generate_points(cam.dltlab, s)
             data = {"name": base.get("name", scene.name or "blender-scene"),
                     "camera": blender_scene_io.camera_dict(cam, base.get("camera")),
                     "targets": {"kind": s.target_kind, "size": s.target_size, "normal": "camera", "points": points},

@@ -154,6 +154,8 @@ def test_create_targets_then_check(scene, tmp_path):
     rep = json.loads(s.report_json)
     assert rep["pass"], rep["failures"]
     assert (tmp_path / "report" / "report.json").exists() and bpy.ops.dltlab.show_overlay.poll()
+    assert bpy.ops.dltlab.show_overlay() == {"FINISHED"}     # no window here: the image is loaded
+    assert any(Path(bpy.path.abspath(im.filepath)).name == "overlay.png" for im in bpy.data.images)
     s.near, s.far = 60.0, 50.0
     with pytest.raises(RuntimeError, match="farthest level"):
         bpy.ops.dltlab.create_targets()

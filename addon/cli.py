@@ -319,13 +319,72 @@ def build_parser():
     c.add_argument("--samples", type=int, help="override the scene's sample count")
     c.set_defaults(func=cmd_check)
 
-    for sp in (t, f, e, d, c):
+    ds = sub.add_parser("dataset", help="render a synthetic dataset with exact ground truth "
+                                         "('dltlab dataset verify DIR' re-checks one)")
+    ds.add_argument("--scene", required=True, help="scene file")
+    ds.add_argument("--views", type=int, required=True, help="number of views (> 0)")
+    ds.add_argument("--out", required=True, help="dataset folder (empty, or this dataset's for --resume)")
+    ds.add_argument("--poses", choices=("random", "orbit", "strip"), default="random")
+    ds.add_argument("--seed", type=int, default=0)
+    ds.add_argument("--workers", type=int, default=1, help="worker processes, each with its own bpy")
+    ds.add_argument("--shard", default="0/1", help="I/N: render views v with v %% N == I")
+    ds.add_argument("--resume", action="store_true", help="finish a dataset a killed run left")
+    ds.add_argument("--min-visible", type=int, default=6, help="redraw views that see fewer targets")
+    ds.add_argument("--box", type=float, help="random: position range per axis (ground units)")
+    ds.add_argument("--jitter", type=float, help="random: look-at jitter (ground units)")
+    ds.add_argument("--roll-deg", type=float, help="random: roll range (degrees)")
+    ds.add_argument("--overlap", type=float, help="strip: forward overlap (0..1)")
+    ds.add_argument("--side-overlap", type=float, help="strip: side overlap (0..1)")
+    ds.add_argument("--strips", type=float, help="strip: number of strips")
+    ds.set_defaults(func=cmd_dataset)
+
+    for sp in (t, f, e, d, c, ds):
         sp.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
 
+def build_verify_parser():
+    v = _Parser(prog="dltlab dataset verify", description="re-check a dataset's files and ground truth")
+    v.add_argument("dir")
+    v.add_argument("--json", action="store_true")
+    v.set_defaults(func=cmd_dataset_verify, cmd="dataset verify")
+    return v
+
+
+def cmd_dataset(args):
+    from . import dataset
+
+    opts = {k: getattr(args, k) for k in ("box", "jitter", "roll_deg", "overlap", "side_overlap", "strips")}
+    summary = dataset.generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
+                               args.resume, args.min_visible, progress=not args.json, **opts)
+    if args.json:
+        emit(summary)
+    else:
+        print(f"{summary['present']} of {summary['views']} views present ({summary['rendered']} rendered now, "
+              f"{summary['redrawn']} redrawn, shard {summary['shard']})"
+              + ("; manifest written" if summary["complete"] else "; run the other shards to complete it"))
+    return EXIT_OK
+
+
+def cmd_dataset_verify(args):
+    from . import dataset
+
+    ok, problems = dataset.verify(args.dir)
+    if args.json:
+        emit({"ok": ok, "problems": problems})
+    else:
+        for p in problems:
+            print(p)
+        print(f"{args.dir}: {'OK' if ok else f'{len(problems)} problem(s)'}")
+    return EXIT_OK if ok else EXIT_FAIL
+
+
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:2] == ["dataset", "verify"]:
+        args = build_verify_parser().parse_args(argv[2:])
+    else:
+        args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except InputError as exc:

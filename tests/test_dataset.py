@@ -184,7 +184,7 @@ def test_orbit_and_strip_poses_see_the_field():
     r = [np.hypot(*(x - c)[:2]) for x in centres]
     assert np.ptp(r) < 1e-9 and len({round(float(np.arctan2(*(x - c)[1::-1])), 6) for x in centres}) == 8
     seed_sc = scene_mod.load(ROOT / "scenes" / "seed-exp1.json")
-    cfg = {"poses": "strip", "views": 3, "seed": 0, "min_visible": 6, "pose_options": {"overlap": 0.9}}
+    cfg = {"poses": "strip", "views": 3, "seed": 0, "min_visible": 6, "pose_options": {"overlap": 0.95}}
     strip = [dataset.plan(seed_sc, cfg, v)[0] for v in range(3)]
     steps = np.diff([e.centre for e in strip], axis=0)
     np.testing.assert_allclose(steps, steps[0], atol=1e-9)          # evenly spaced along the strip

@@ -187,7 +187,7 @@ def test_orbit_and_strip_poses_see_the_field():
     cfg = {"poses": "strip", "views": 3, "seed": 0, "min_visible": 6, "pose_options": {"overlap": 0.95}}
     strip = [dataset.plan(seed_sc, cfg, v)[0] for v in range(3)]
     steps = np.diff([e.centre for e in strip], axis=0)
-    np.testing.assert_allclose(steps, steps[0], atol=1e-9)          # evenly spaced along the strip
+    np.testing.assert_allclose(steps[1], steps[0], atol=1e-9)       # evenly spaced along the strip
     assert all(abs(e.kappa_rad - seed_sc.eop.kappa_rad) < 1e-12 for e in strip)
     with pytest.raises(Exception, match="unknown pose kind"):
         poses.pose("spiral", sc, 0, 1, 0)

@@ -329,10 +329,14 @@ def build_parser():
     ds.add_argument("--workers", type=int, default=1, help="worker processes, each with its own bpy")
     ds.add_argument("--shard", default="0/1", help="I/N: render views v with v %% N == I")
     ds.add_argument("--resume", action="store_true", help="finish a dataset a killed run left")
+    ds.add_argument("--scheduler", help="run on Dask distributed: a scheduler address, or 'local' for a "
+                                        "LocalCluster of --workers processes")
     ds.add_argument("--min-visible", type=int, default=6, help="redraw views that see fewer targets")
     ds.add_argument("--box", type=float, help="random: position range per axis (ground units)")
     ds.add_argument("--jitter", type=float, help="random: look-at jitter (ground units)")
     ds.add_argument("--roll-deg", type=float, help="random: roll range (degrees)")
+    ds.add_argument("--angle-deg", type=float,
+                    help="random: omega/phi/kappa ranges around the declared ones (degrees), instead of look-at")
     ds.add_argument("--overlap", type=float, help="strip: forward overlap (0..1)")
     ds.add_argument("--side-overlap", type=float, help="strip: side overlap (0..1)")
     ds.add_argument("--strips", type=float, help="strip: number of strips")
@@ -354,9 +358,11 @@ def build_verify_parser():
 def cmd_dataset(args):
     from . import dataset
 
-    opts = {k: getattr(args, k) for k in ("box", "jitter", "roll_deg", "overlap", "side_overlap", "strips")}
+    opts = {k: getattr(args, k) for k in ("box", "jitter", "roll_deg", "angle_deg", "overlap", "side_overlap",
+                                          "strips")}
     summary = dataset.generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
-                               args.resume, args.min_visible, progress=not args.json, **opts)
+                               args.resume, args.min_visible, progress=not args.json, scheduler=args.scheduler,
+                               **opts)
     if args.json:
         emit(summary)
     else:

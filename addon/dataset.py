@@ -181,7 +181,7 @@ def complete_views(out, n):
 
 
 def generate(scene_file, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
-             min_visible=6, progress=True, **pose_options):
+             min_visible=6, progress=True, scheduler=None, **pose_options):
     """Render a dataset (or this shard of it). Returns a summary dict."""
     sc, cfg = settings(scene_file, views, kind, seed, min_visible, pose_options)
     si, sn = parse_shard(shard)
@@ -213,7 +213,10 @@ def generate(scene_file, views, out, kind="random", seed=0, workers=1, shard="0/
         eop, r = plan(sc, cfg, v)
         redrawn += r
         jobs.append((v, eop.as_array().tolist(), r))
-    _run_jobs(cfg, out, jobs, workers, progress)
+    if scheduler:
+        _run_jobs_dask(cfg, out, jobs, workers, progress, scheduler)
+    else:
+        _run_jobs(cfg, out, jobs, workers, progress)
     present = complete_views(out, views)
     summary = {"views": views, "rendered": len(jobs), "present": len(present), "redrawn": redrawn,
                "complete": len(present) == views, "shard": f"{si}/{sn}"}
@@ -259,6 +262,44 @@ def _run_jobs(cfg, out, jobs, workers, progress):
             raise InputError(f"{len(bad)} worker(s) failed (exit codes {bad}); rerun with --resume")
     finally:
         bar.close()
+
+
+def _dask_task(cfg, out, jobs, threads):
+    _worker(cfg, out, jobs, threads, None)
+    return [j[0] for j in jobs]
+
+
+def _run_jobs_dask(cfg, out, jobs, workers, progress, scheduler):
+    """The same jobs on a Dask distributed cluster: ``scheduler`` is an address
+    (tcp://host:port, workers sharing DIR's file system) or "local" for a LocalCluster of
+    ``workers`` single-threaded worker processes. One task per worker's slice of views, so
+    each worker builds its Blender scene once."""
+    if not jobs:
+        return
+    from dask.distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    cluster = None
+    try:
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=10)
+    except OSError as exc:
+        raise InputError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}") from None
+    try:
+        n = max(1, min(len(jobs), len(client.scheduler_info()["workers"]) or workers))
+        threads = max(1, (os.cpu_count() or 1) // n) if scheduler == "local" else 0
+        futures = [client.submit(_dask_task, cfg, str(out), jobs[k::n], threads, pure=False) for k in range(n)]
+        with tqdm(total=len(jobs), unit="view", disable=not progress, desc="rendering (dask)") as bar:
+            for fut in as_completed(futures):
+                bar.update(len(fut.result()))
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def finish(out, cfg):

@@ -9,6 +9,8 @@ units and radians, R image to ground).
           units per axis, default 20 % of the camera's distance to the field), looking at
           the targets' centroid plus a jitter (``jitter``, default 5 % of the field's
           extent), rolled by a uniform angle in +-``roll_deg`` about the viewing axis.
+          With ``angle_deg`` set, no look-at: omega, phi and kappa are the declared ones
+          plus uniform offsets in +-``angle_deg``.
   orbit   views evenly spaced in azimuth on the circle around the field's vertical axis
           through the declared camera (same height, same horizontal distance), looking
           at the centroid, with the declared roll.
@@ -69,6 +71,10 @@ def pose(kind, sc, view, n_views, seed, attempt=0, **opt):
         jitter = opt.get("jitter") if opt.get("jitter") is not None else 0.05 * extent
         roll = math.radians(opt.get("roll_deg", 10.0))
         c = C0 + rng.uniform(-box, box, 3)
+        if opt.get("angle_deg") is not None:
+            d = np.radians(rng.uniform(-opt["angle_deg"], opt["angle_deg"], 3))
+            e = sc.eop
+            return Eop(*map(float, c), e.omega_rad + d[0], e.phi_rad + d[1], e.kappa_rad + d[2])
         t = centroid + rng.uniform(-jitter, jitter, 3)
         return _eop(c, look_at(c, t, up, rng.uniform(-roll, roll)))
     if kind == "orbit":

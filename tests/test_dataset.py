@@ -189,5 +189,24 @@ def test_orbit_and_strip_poses_see_the_field():
     steps = np.diff([e.centre for e in strip], axis=0)
     np.testing.assert_allclose(steps[1], steps[0], atol=1e-9)       # evenly spaced along the strip
     assert all(abs(e.kappa_rad - seed_sc.eop.kappa_rad) < 1e-12 for e in strip)
+    cfg = {"poses": "random", "views": 10, "seed": 3, "min_visible": 6, "pose_options": {"angle_deg": 2.0, "box": 1.0}}
+    for v in range(10):
+        e = dataset.plan(sc, cfg, v)[0]
+        assert np.all(np.abs(np.degrees(e.as_array()[3:] - sc.eop.as_array()[3:])) <= 2.0)
+        assert np.all(np.abs(e.centre - sc.eop.centre) <= 1.0)
     with pytest.raises(Exception, match="unknown pose kind"):
         poses.pose("spiral", sc, 0, 1, 0)
+
+
+def test_dask_local_cluster_with_two_workers_gives_the_same_dataset(reference, tmp_path):
+    pytest.importorskip("distributed")
+    p = run("--scene", SMALL, "--views", 6, "--out", tmp_path / "dask", "--seed", 7, "--workers", 2,
+            "--scheduler", "local")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert truth_bytes(tmp_path / "dask", 6) == truth_bytes(reference, 6)
+    assert run("verify", tmp_path / "dask").returncode == 0
+
+
+def test_unreachable_scheduler_is_one_line(tmp_path):
+    p = run("--scene", SMALL, "--views", 2, "--out", tmp_path / "o", "--scheduler", "tcp://127.0.0.1:9")
+    assert p.returncode == 2 and "cannot reach the Dask scheduler" in p.stderr and "Traceback" not in p.stderr

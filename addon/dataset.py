@@ -76,9 +76,8 @@ def settings(scene_file, views, kind, seed, min_visible, pose_options):
     for k, v in pose_options.items():
         if v is not None and (not math.isfinite(v) or v < 0):
             raise InputError(f"--{k.replace('_', '-')} must be a finite number >= 0; got {v}")
-    text = Path(scene_file).read_text() if Path(scene_file).exists() else None
     sc = scene_mod.load(scene_file)
-    return sc, {"scene": json.loads(text), "views": views, "poses": kind, "seed": seed,
+    return sc, {"scene": sc.raw, "views": views, "poses": kind, "seed": seed,
                 "min_visible": min_visible, "pose_options": {k: v for k, v in pose_options.items() if v is not None}}
 
 

@@ -218,7 +218,7 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
     T = np.pad(pattern, k, constant_values=255).astype(np.float32) / 255.0
     # One cell of the black background around the white quiet zone: without it the
     # template's outer ring (white) meets the image's blurred quiet-zone edge, which
-    # biased the centre (0.0128 -> 0.0047 px RMS at 64 samples on the close-range field).
+    # biased the centre (0.0128 -> 0.0054 px RMS at 64 samples on the close-range field).
     T = np.pad(T, k, constant_values=0.0)
     n = T.shape[0]
     b = 2 * k  # the black square's corners, in template pixels (centres at integers: - 0.5)

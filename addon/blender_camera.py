@@ -66,6 +66,20 @@ def place_native(cam_obj, scene, iop: Iop, eop: Eop, width_px, height_px, pitch_
     set_pose(cam_obj, eop, origin)
 
 
+def place(cam_obj, scene, iop: Iop, eop: Eop, width_px, height_px, pitch_mm, origin, custom=None):
+    """Blender's native camera wherever it can show the camera, else (alpha != 0, or
+    ``custom`` True) the Cycles custom OSL camera, which only Cycles renders."""
+    if custom is None:
+        custom = iop.alpha != 0.0
+    if custom:
+        from . import blender_custom_camera
+
+        scene.render.engine = "CYCLES"
+        blender_custom_camera.place_custom(cam_obj, scene, iop, eop, width_px, height_px, pitch_mm, origin)
+    else:
+        place_native(cam_obj, scene, iop, eop, width_px, height_px, pitch_mm, origin)
+
+
 def set_pose(cam_obj, eop: Eop, origin):
     cam_obj.rotation_mode = "ZYX"
     cam_obj.rotation_euler = (eop.omega_rad, eop.phi_rad, eop.kappa_rad)

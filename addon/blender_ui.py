@@ -34,14 +34,8 @@ def camera_from_props(obj, scene):
     p = obj.dltlab
     iop = Iop(p.xp_mm, p.yp_mm, p.cx_mm, p.cy_mm, p.alpha)
     eop = Eop(p.X0, p.Y0, p.Z0, p.omega, p.phi, p.kappa)
-    origin = np.array(p.origin, dtype=float)
-    if iop.alpha != 0.0:
-        from . import blender_custom_camera
-
-        scene.render.engine = "CYCLES"
-        blender_custom_camera.place_custom(obj, scene, iop, eop, p.width_px, p.height_px, p.pixel_pitch_mm, origin)
-    else:
-        blender_camera.place_native(obj, scene, iop, eop, p.width_px, p.height_px, p.pixel_pitch_mm, origin)
+    blender_camera.place(obj, scene, iop, eop, p.width_px, p.height_px, p.pixel_pitch_mm,
+                         np.array(p.origin, dtype=float))
 
 
 def props_from_camera(obj, scene):
@@ -150,36 +144,32 @@ class _CameraOperator:
         return True
 
 
-class DLTLAB_OT_apply_orientation(_CameraOperator, bpy.types.Operator):
+class _OrientationOperator(_CameraOperator):
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        try:
+            type(self).action(context.active_object, context.scene)
+        except InputError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class DLTLAB_OT_apply_orientation(_OrientationOperator, bpy.types.Operator):
     """Set the active camera from the panel's interior and exterior orientation"""
 
     bl_idname = "dltlab.apply_orientation"
     bl_label = "Apply to camera"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context):
-        try:
-            camera_from_props(context.active_object, context.scene)
-        except InputError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        return {"FINISHED"}
+    action = staticmethod(camera_from_props)
 
 
-class DLTLAB_OT_read_orientation(_CameraOperator, bpy.types.Operator):
+class DLTLAB_OT_read_orientation(_OrientationOperator, bpy.types.Operator):
     """Read the active camera (placed by hand or not) back into omega-phi-kappa and IOP"""
 
     bl_idname = "dltlab.read_orientation"
     bl_label = "Read from camera"
-    bl_options = {"REGISTER", "UNDO"}
-
-    def execute(self, context):
-        try:
-            props_from_camera(context.active_object, context.scene)
-        except InputError as exc:
-            self.report({"ERROR"}, str(exc))
-            return {"CANCELLED"}
-        return {"FINISHED"}
+    action = staticmethod(props_from_camera)
 
 
 class DLTLAB_OT_load_scene(bpy.types.Operator):

@@ -7,7 +7,6 @@ Outputs go to a staging folder beside the target and are moved in when complete,
 report.json last, so a failed run leaves nothing that looks complete.
 """
 
-import math
 import shutil
 import sys
 import tempfile
@@ -71,15 +70,10 @@ def apply_scene(sc, scene, cam=None):
     if cam is None:
         cam = blender_camera.new_camera(scene)
     scene.camera = cam
-    if sc.needs_custom_camera():
-        if sc.engine != "CYCLES":
-            raise InputError(f"{sc.name}: alpha != 0 needs the custom OSL camera, which only Cycles renders")
-        from . import blender_custom_camera
-
-        blender_custom_camera.place_custom(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px,
-                                           sc.pitch_mm, sc.origin)
-    else:
-        blender_camera.place_native(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin)
+    custom = sc.needs_custom_camera()
+    if custom and sc.engine != "CYCLES":
+        raise InputError(f"{sc.name}: alpha != 0 needs the custom OSL camera, which only Cycles renders")
+    blender_camera.place(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin, custom)
     bpy.context.view_layer.update()
     blender_targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1])
     blender_camera.clip_to(cam, sc.points - sc.origin)

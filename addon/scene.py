@@ -11,7 +11,6 @@ one InputError line naming the field.
 """
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -25,9 +25,3 @@ def finite(arr, name):
         raise InputError(f"{name} contains NaN or inf (first at index {tuple(int(i) for i in idx)})")
     return arr
 
-
-def as_vector(a, length, name):
-    arr = np.asarray(a, dtype=float)
-    if arr.shape[-1:] != (length,):
-        raise InputError(f"{name} must have shape (..., {length}); got shape {arr.shape}")
-    return finite(arr, name)

@@ -26,7 +26,7 @@ import numpy as np
 from ._validate import as_points
 from .errors import InputError
 from .params import Eop, Iop
-from .rotation import opk_from_rotation, rotation_from_opk
+from .rotation import opk_from_rotation
 
 
 @dataclass(frozen=True)

@@ -107,7 +107,7 @@ def test_native_and_custom_camera_render_the_same_image(tmp_path):
         blender_render.render_still(bscene, tmp_path / f"{model}.png")
         img = detect.read_image(tmp_path / f"{model}.png")
         results[model] = (img, pipeline.detect_targets(sc, img), iop, eop)
-    (img_n, det_n, iop_n, eop_n), (img_c, det_c, iop_c, eop_c) = results["native"], results["custom"]
+    (img_n, det_n, iop_n, _), (img_c, det_c, iop_c, _) = results["native"], results["custom"]
     np.testing.assert_allclose(iop_c.as_array(), iop_n.as_array(), rtol=1e-6, atol=1e-7)
     assert det_n.ids == det_c.ids and len(det_n.ids) == 24
     diff = det_n.uv - det_c.uv

@@ -17,7 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from dltlab import pipeline, scene as scene_mod
+from dltlab import scene_file
+from dltlab.check import loop
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["seed-exp1", "seed-exp2", "closerange-aruco", "skew-camera"]
@@ -25,7 +26,7 @@ SCENES = ["seed-exp1", "seed-exp2", "closerange-aruco", "skew-camera"]
 
 def run(name, engine, samples, noise_free=False):
     with tempfile.TemporaryDirectory() as out:
-        return pipeline.run_check(ROOT / "scenes" / f"{name}.json", out, noise_free=noise_free, progress=False,
+        return loop.run_check(ROOT / "scenes" / f"{name}.json", out, noise_free=noise_free, progress=False,
                                   engine=engine, samples=samples)
 
 
@@ -37,7 +38,7 @@ def main(argv=None):
     print(f"{'scene':<18} {'engine':<18} {'samples':>7} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10}  pass")
     details = []
     for name in SCENES:
-        sc = scene_mod.load(ROOT / "scenes" / f"{name}.json")
+        sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
         for engine, samples in configs:
             if engine != "CYCLES" and sc.needs_custom_camera():
                 print(f"{name:<18} {engine:<18} {'-':>7}   (alpha != 0 needs the custom OSL camera: Cycles only)")
@@ -54,7 +55,7 @@ def main(argv=None):
         for k, r in p.items():
             print(f"   {k:<10} error {r['error']:+.3e}  sigma {r['sigma']:.3e}  error/sigma {r['error_over_sigma']:+6.2f}")
         if name == "closerange-aruco":
-            sc = scene_mod.load(ROOT / "scenes" / f"{name}.json")
+            sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
             pp = max(abs(p["xp_mm"]["error"]), abs(p["yp_mm"]["error"])) / sc.pitch_mm
             rel = max(abs(p["cx_mm"]["error"]) / p["cx_mm"]["truth"], abs(p["cy_mm"]["error"]) / p["cy_mm"]["truth"])
             ang = max(abs(p[k]["error"]) for k in ("omega_deg", "phi_deg", "kappa_deg"))

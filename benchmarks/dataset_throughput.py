@@ -25,15 +25,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 PLAIN = r"""
 import json, sys, bpy
-from dltlab import pipeline, scene as scene_mod, blender_camera, dataset
+from dltlab import scene_file
+from dltlab.blender import build, camera
+from dltlab.dataset.config import plan
 cfg = json.load(open(sys.argv[1]))
-sc = scene_mod.validate(cfg["scene"], "bench")
-bscene, cam = pipeline.build_blender_scene(sc)
+sc = scene_file.validate(cfg["scene"], "bench")
+bscene, cam = build.fresh_scene(sc)
 for v in range(cfg["views"]):
-    eop, _ = dataset.plan(sc, cfg, v)
-    blender_camera.set_pose(cam, eop, sc.origin)
+    eop, _ = plan(sc, cfg, v)
+    camera.set_pose(cam, eop, sc.origin)
     bpy.context.view_layer.update()
-    blender_camera.clip_to(cam, sc.points - sc.origin)
+    camera.clip_to(cam, sc.points - sc.origin)
     bscene.render.filepath = f"{sys.argv[2]}/{v:06d}.png"
     bpy.ops.render.render(write_still=True)
 """
@@ -72,22 +74,19 @@ def main(argv=None):
         print(f"dltlab dataset: {a.views} views 1280x800 in {t_ds:.1f} s = {fpm_ds:.1f} frames/min")
         print(f"plain bpy:      {a.views} views 1280x800 in {t_plain:.1f} s = {fpm_plain:.1f} frames/min")
 
-        from dltlab import dataset
+        from dltlab.dataset.config import plan, settings
+        from dltlab.dataset.worker import render_views
 
         mem_cfg = dict(cfg, views=a.memory_views)
         (tmp / "mem" / "views").mkdir(parents=True)
         jobs = []
-        sc = dataset.settings(scene_file, a.memory_views, cfg["poses"], cfg["seed"], 6, {})[0]
+        sc = settings(scene_file, a.memory_views, cfg["poses"], cfg["seed"], 6, {})[0]
         for v in range(a.memory_views):
-            eop, r = dataset.plan(sc, mem_cfg, v)
+            eop, r = plan(sc, mem_cfg, v)
             jobs.append((v, eop.as_array().tolist(), r))
         rss = []
-
-        class Q:
-            def put(self, _):
-                rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-
-        dataset._worker(mem_cfg, str(tmp / "mem"), jobs, 0, Q())
+        render_views(mem_cfg, str(tmp / "mem"), jobs, 0,
+                     on_done=lambda _: rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024))
         print(f"worker peak RSS: {rss[4]:.0f} MiB after 5 views, {rss[-1]:.0f} MiB after {len(rss)} views "
               f"(ratio {rss[-1] / rss[4]:.3f})")
     print(f"throughput_ratio={fpm_ds / fpm_plain:.3f}")

@@ -1,8 +1,8 @@
 """dltlab.core: the collinearity equations, the 11-parameter DLT and its decomposition.
 
-Everything here follows the seed slides "Collinearity Equations & Direct Linear
-Transformation" (shared/seeds/000_9ebcd2703e90116f.txt). numpy (and scipy for the
-non-linear refinement) only: no Blender, no OpenCV.
+Everything here follows the lecture slides "Collinearity Equations & Direct Linear
+Transformation" (the seed; their printed inputs and tables are ``slides.printed``).
+numpy (and scipy for the non-linear refinement) only: no Blender, no OpenCV.
 
 Conventions (stated once; every module refers here)
 ---------------------------------------------------
@@ -47,7 +47,7 @@ axes (..., N, 3). Functions validate shapes and finiteness at the edge and raise
 """
 
 from .errors import DegenerateError, InputError, ReflectionError
-from .rotation import opk_from_rotation, rotation_from_opk
+from .rotation import frame_from_z, opk_from_rotation, rotation_from_opk
 from .params import Eop, Iop, calibration_matrix, iop_from_calibration_matrix
 from .collinearity import (
     ground_to_image,
@@ -71,10 +71,11 @@ from .decomposition import (
     decompose_rq,
 )
 from .resection import Resection, refine
+from .frames import PixelProjection, in_frame, project_to_pixels
 
 __all__ = [
     "DegenerateError", "InputError", "ReflectionError",
-    "rotation_from_opk", "opk_from_rotation",
+    "rotation_from_opk", "opk_from_rotation", "frame_from_z",
     "Iop", "Eop", "calibration_matrix", "iop_from_calibration_matrix",
     "project", "ground_to_image", "image_to_ground_ray", "intersect_plane",
     "DltEstimate", "dlt_from_orientation", "dlt_matrix", "dlt_project",
@@ -82,4 +83,5 @@ __all__ = [
     "Decomposition", "decompose", "decompose_closed_form", "decompose_factorization",
     "decompose_rq",
     "Resection", "refine",
+    "PixelProjection", "in_frame", "project_to_pixels",
 ]

@@ -55,7 +55,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ._validate import finite
-from .dlt import _det3, _inv3, dlt_matrix
+from ._linalg3 import det3, inv3
+from .dlt import dlt_matrix
 from .errors import InputError, ReflectionError
 from .rotation import opk_from_rotation
 
@@ -125,11 +126,11 @@ def _centre(P, Dinv):
 
 
 def _inv_checked(D):
-    det = _det3(D)
+    det = det3(D)
     scale = np.abs(D).max(axis=(-1, -2)) ** 3
     if np.any(np.abs(det) <= 1e-14 * scale):
         raise InputError("D = [[L1 L2 L3] [L5 L6 L7] [L9 L10 L11]] is singular: not a camera")
-    return _inv3(D, det)
+    return inv3(D, det)
 
 
 def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
@@ -142,7 +143,7 @@ def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
     if sign_rule == "origin":
         return -np.ones(D.shape[:-2]), sign_rule
     if sign_rule == "det":
-        return np.sign(_det3(D)), sign_rule
+        return np.sign(det3(D)), sign_rule
     if XYZ is None:
         raise InputError("the 'depth' sign rule needs the control points")
     XYZ = finite(np.asarray(XYZ, dtype=float), "control points")
@@ -156,7 +157,7 @@ def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
 
 def _finish(method, rule, lam, K, Dinv, X0, **raw):
     R = lam[..., None, None] * (Dinv @ K)
-    _check_proper(method, rule, _det3(R))
+    _check_proper(method, rule, det3(R))
     return Decomposition(method, rule, lam, K, R, X0, **raw)
 
 
@@ -236,7 +237,7 @@ def decompose_factorization(L, sign_rule=None, XYZ=None) -> Decomposition:
     Dinv = _inv_checked(D)
     N = D @ np.swapaxes(D, -1, -2)
     M = np.swapaxes(np.linalg.cholesky(np.linalg.inv(N)), -1, -2)  # N^-1 = M^T M, M upper
-    lamK_raw = _inv3(M)
+    lamK_raw = inv3(M)
     lam_raw = lamK_raw[..., 2, 2]
     K_raw = lamK_raw / lam_raw[..., None, None]
     R_raw = lam_raw[..., None, None] * (Dinv @ K_raw)

@@ -23,11 +23,12 @@ Gimbal lock (phi = +-90 degrees): only omega + kappa (phi = +90) or kappa - omeg
 about the (coincident) axis into omega; the returned angles reproduce R exactly. The
 switch happens when hypot(r11, r12) < GIMBAL_TOL.
 
-Blender equivalence (FIELD_NOTES): an object with rotation_mode 'ZYX' and
-rotation_euler (omega, phi, kappa) has exactly this matrix.
+Blender equivalence: an object with rotation_mode 'ZYX' and rotation_euler (omega, phi,
+kappa) has exactly this matrix (``tests/blender/test_camera.py``).
 """
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import finite
 from .errors import InputError
@@ -35,7 +36,7 @@ from .errors import InputError
 GIMBAL_TOL = 1e-12
 
 
-def rotation_from_opk(omega_rad, phi_rad, kappa_rad):
+def rotation_from_opk(omega_rad: ArrayLike, phi_rad: ArrayLike, kappa_rad: ArrayLike) -> np.ndarray:
     """R = R_omega R_phi R_kappa, image to ground.
 
     Angles in radians, any broadcastable shapes; returns (..., 3, 3).
@@ -56,7 +57,7 @@ def rotation_from_opk(omega_rad, phi_rad, kappa_rad):
     return R
 
 
-def opk_from_rotation(R_image_to_ground):
+def opk_from_rotation(R_image_to_ground: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(omega_rad, phi_rad, kappa_rad) from a proper rotation matrix (..., 3, 3).
 
     Raises InputError for a matrix that is not a rotation (|R R^T - I| > 1e-6 or det < 0).
@@ -86,8 +87,30 @@ def opk_from_rotation(R_image_to_ground):
     return omega, phi, kappa
 
 
-def wrap_angle(a_rad):
+def wrap_angle(a_rad: ArrayLike) -> np.ndarray:
     """Wrap to (-pi, pi]: the range ``opk_from_rotation`` returns omega and kappa in."""
     a = np.asarray(a_rad, dtype=float)
     w = np.mod(a + np.pi, 2 * np.pi) - np.pi
     return np.where(w == -np.pi, np.pi, w)
+
+
+def frame_from_z(z_axis: ArrayLike, up_hint: ArrayLike) -> np.ndarray:
+    """A right-handed orthonormal frame (3, 3), columns [x, y, z], whose z is ``z_axis``
+    (normalised) and whose y is ``up_hint`` projected onto the plane normal to z.
+
+    Where ``up_hint`` is parallel to z, ground +Y (then ground +X) stands in for it. Used
+    for a target facing its normal and a camera looking at a point (its z points
+    backwards, away from what it looks at)."""
+    z = np.asarray(z_axis, float)
+    n = np.linalg.norm(z)
+    if not n > 0:
+        raise InputError(f"a frame needs a non-zero z axis; got {z.tolist()}")
+    z = z / n
+    up = np.asarray(up_hint, float)
+    y = up - (up @ z) * z
+    if np.linalg.norm(y) < 1e-9:
+        y = np.array([0.0, 1.0, 0.0]) - z[1] * z
+        if np.linalg.norm(y) < 1e-9:
+            y = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    y = y / np.linalg.norm(y)
+    return np.column_stack([np.cross(y, z), y, z])

@@ -15,29 +15,24 @@ from pathlib import Path
 
 import numpy as np
 
-from dltlab.scene import dumps, seed_scene_dict, validate
+from dltlab import fields
+from dltlab.atomic import write_text
+from dltlab.core import Eop, Iop
+from dltlab.scene_file import dumps, seed_scene_dict, validate
 
 
 def closerange_aruco():
     """Laid out in image space so no marker hides another: a 12 x 10 grid of image
     positions, each back-projected onto one of four depth levels (a checker of levels)."""
-    from dltlab.core import Eop, Iop, intersect_plane
-    from dltlab.core.frames import pixel_to_comparator
-
     cam = {"xp_mm": 0.04, "yp_mm": -0.03, "cx_mm": 8.0, "cy_mm": 8.004, "alpha_rad": 0.0,
            "X0": 0.15, "Y0": -0.25, "Z0": 3.2, "omega_deg": 4.0, "phi_deg": 3.0, "kappa_deg": 12.0,
            "width_px": 1920, "height_px": 1280, "pixel_pitch_mm": 0.0048}
     iop = Iop(cam["xp_mm"], cam["yp_mm"], cam["cx_mm"], cam["cy_mm"])
     eop = Eop.from_degrees(cam["X0"], cam["Y0"], cam["Z0"], cam["omega_deg"], cam["phi_deg"], cam["kappa_deg"])
-    rng = np.random.default_rng(11)
-    pts = []
-    for r in range(10):
-        for c in range(12):
-            uv = np.array([[110 + c * 155 + rng.uniform(-15, 15), 90 + r * 122 + rng.uniform(-12, 12)]])
-            xy = pixel_to_comparator(uv, cam["width_px"], cam["height_px"], cam["pixel_pitch_mm"])
-            Z = [0.0, 0.25, 0.5, 0.75][(r + 2 * c) % 4]
-            X, Y, _ = intersect_plane(xy, iop, eop, Z)[0]
-            pts.append({"id": len(pts), "X": round(float(X), 4), "Y": round(float(Y), 4), "Z": Z})
+    uv = fields.grid_px(12, 10, (110, 90), (155, 122), (15, 12), np.random.default_rng(11))
+    levels = np.array([0.0, 0.25, 0.5, 0.75])[fields.checker(10, 12, 4, column_step=2)]
+    XYZ = fields.back_project(uv, levels, iop, eop, cam["width_px"], cam["height_px"], cam["pixel_pitch_mm"])
+    pts = fields.points_json(XYZ, decimals=4)
     return {
         "name": "closerange-aruco",
         "description": "Close-range 3-D calibration field: 120 ArUco markers (DICT_4X4_250, 4 cm) on four "
@@ -81,7 +76,7 @@ def main(argv=None):
     for name, make in SCENES.items():
         data = make()
         validate(data, name)
-        (out / f"{name}.json").write_text(dumps(data))
+        write_text(out / f"{name}.json", dumps(data))
         print(f"wrote {out / (name + '.json')}")
     return 0
 

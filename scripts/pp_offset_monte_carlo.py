@@ -22,7 +22,8 @@ import sys
 import numpy as np
 
 from dltlab.core import Eop, Iop, decompose, dlt_from_orientation, estimate_dlt, ground_to_image
-from dltlab.core.experiments import seed_points
+from dltlab.atomic import write_with
+from dltlab.core.slides.experiments import seed_points
 
 
 def simulate(offsets, sigma_mm, trials, method, seed):
@@ -77,10 +78,7 @@ def main(argv=None):
         ax.legend(fontsize=8)
     fig.suptitle(f"Seed camera, 8 object points, {a.trials} trials per offset")
     fig.tight_layout()
-    tmp = a.out + ".part.png"
-    fig.savefig(tmp, dpi=110)
-    import os
-    os.replace(tmp, a.out)
+    write_with(a.out, lambda tmp: fig.savefig(tmp, dpi=110))
 
     print(f"{'offset_mm':>9} | image noise: " + " ".join(f"{n:>9}" for n in names)
           + " | DLT rounding: " + " ".join(f"{n:>9}" for n in names))

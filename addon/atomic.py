@@ -1,0 +1,47 @@
+"""Writing a file so that nothing half-written ever carries its final name.
+
+Every writer of dltlab goes through ``write_with``: the content goes to a temporary name
+beside the target (same folder, so the rename cannot cross file systems), then
+``os.replace`` moves it in, which is atomic on POSIX. A run killed mid-write leaves at
+most a temporary (``.<name>.part<suffix>``), which readers ignore and resumes delete.
+"""
+
+import json
+import os
+from pathlib import Path
+
+PART = ".part"
+
+
+def temporary_name(path: Path) -> Path:
+    """The temporary beside ``path``: hidden, marked ``.part``, with the same suffix
+    (writers such as OpenCV and matplotlib choose their format by it)."""
+    path = Path(path)
+    return path.with_name(f".{path.stem}{PART}{path.suffix}")
+
+
+def is_temporary(path: Path) -> bool:
+    return Path(path).name.startswith(".") and PART in Path(path).name
+
+
+def write_with(path, writer) -> Path:
+    """Call ``writer(tmp_path)`` to write the file, then move it to ``path``."""
+    path = Path(path)
+    tmp = temporary_name(path)
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def write_text(path, text: str) -> Path:
+    return write_with(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_json(path, obj, indent=2, sort_keys=False) -> Path:
+    """JSON with finite numbers only (NaN and inf are refused), trailing newline."""
+    text = json.dumps(obj, indent=indent, sort_keys=sort_keys, allow_nan=False) + "\n"
+    return write_text(path, text)

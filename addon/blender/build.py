@@ -1,0 +1,41 @@
+"""A validated scene (``scene_file.Scene``) into a Blender scene (needs bpy): the camera,
+the targets and the render settings. The command line builds a fresh scene
+(``fresh_scene``); the add-on applies a scene file to the user's own (``apply_scene``)."""
+
+import bpy
+
+from . import camera, render, targets
+from ..errors import InputError
+
+
+def fresh_scene(sc):
+    """A new Blender session state (factory settings, empty) holding ``sc``.
+    Returns (bpy scene, camera object)."""
+    with render.stdout_to_stderr():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    return scene, apply_scene(sc, scene)
+
+
+def apply_scene(sc, scene, cam=None):
+    """Put ``sc`` into ``scene``: its camera (``cam``, or a new one made the scene's camera),
+    targets and render settings. Returns the camera object."""
+    if sc.blender_camera == "custom" and sc.engine != "CYCLES":
+        raise InputError(f"{sc.name}: alpha != 0 needs the custom OSL camera, which only Cycles renders")
+    if cam is None:
+        cam = camera.new_camera(scene)
+    scene.camera = cam
+    camera.place(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin, sc.camera_model)
+    bpy.context.view_layer.update()
+    targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1])
+    camera.clip_to(cam, sc.points - sc.origin)
+    render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads)
+    bpy.context.view_layer.update()
+    return cam
+
+
+def move_camera(cam, eop, sc):
+    """Only the pose changes (a dataset view): set it, update, re-fit the clip range."""
+    camera.set_pose(cam, eop, sc.origin)
+    bpy.context.view_layer.update()
+    camera.clip_to(cam, sc.points - sc.origin)

@@ -1,0 +1,120 @@
+"""The check's stages in order (``check_steps``), and the whole run in a fresh Blender
+scene (``run_check``): what ``dltlab check`` and the add-on's Check operator call.
+
+Outputs go to a staging folder inside the output folder and are moved in when complete,
+report.json last, so a failed or cancelled run leaves nothing that looks complete.
+"""
+
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from .. import scene_file
+from ..atomic import write_json, write_text
+from ..detect import read_image
+from ..errors import InputError
+from ..scene_file import MIN_VISIBLE
+from . import analysis, observe, overlay, report
+
+OUTPUTS = ("render.png", "overlay.png", "report.md", "report.json")
+STAGING_PREFIX = ".dltlab-partial-"
+# The messages check_steps yields, one before each stage: the add-on's progress bar counts them.
+STAGES = ("reading back Blender's camera", "rendering", "detecting targets",
+          "estimating the DLT, decomposing, refining", "writing the overlay and the report")
+
+
+def _log(progress, msg):
+    if progress:
+        print(f"[dltlab check] {msg}", file=sys.stderr, flush=True)
+
+
+def with_render_overrides(sc, engine=None, samples=None):
+    """``sc`` with the command line's --engine/--samples, validated again."""
+    if not (engine or samples):
+        return sc
+    data = dict(sc.raw, render={**sc.raw["render"], **({"engine": engine} if engine else {}),
+                                **({"samples": samples} if samples else {})})
+    return scene_file.validate(data, sc.name)
+
+
+def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, scene_obj=None,
+              engine=None, samples=None):
+    """Run the whole loop in a fresh Blender scene; returns the report dict
+    (``report["pass"]``). Raises InputError for bad input, SetupError for a broken
+    environment."""
+    from ..blender import build
+
+    t0 = time.perf_counter()
+    if scene_obj is None:
+        scene_obj = scene_file.load(scene_path) if scene_path else scene_file.validate(
+            scene_file.seed_scene_dict("exp1"), "built-in scene seed-exp1")
+    sc = with_render_overrides(scene_obj, engine, samples)
+    _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
+                   f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
+    _log(progress, "building the Blender scene (camera, targets, render settings)")
+    bscene, cam = build.fresh_scene(sc)
+    steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_file=scene_path, t0=t0)
+    while True:
+        try:
+            msg = next(steps)
+        except StopIteration as done:
+            return done.value
+        _log(progress, msg)
+
+
+def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_file=None, t0=None):
+    """The loop on a Blender scene that already holds ``sc``'s camera and targets, as a
+    generator: it yields a progress message (starting with one of STAGES) before each
+    stage and returns the report (StopIteration.value). Closing it early (Esc in the
+    add-on) removes the staging folder, so a cancelled run leaves nothing behind."""
+    from ..blender import camera, render
+
+    t0 = time.perf_counter() if t0 is None else t0
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out_dir))
+    try:
+        yield STAGES[0]
+        truth_iop, truth_eop, model = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
+        t_render = 0.0
+        img = None
+        if noise_free:
+            yield f"{STAGES[1]}: skipped (noise-free: true projections of Blender's camera)"
+            det = observe.true_projections(sc, truth_iop, truth_eop)
+            yield f"{STAGES[2]}: skipped"
+        else:
+            yield STAGES[1]
+            t_render = render.render_still(bscene, staging / "render.png")
+            yield f"{STAGES[2]} (rendered in {t_render:.2f} s)"
+            img = read_image(staging / "render.png")
+            det = observe.detect_targets(sc, img)
+        yield f"{STAGES[3]} ({len(det.ids)} of {len(sc.ids)} detected)"
+        if len(det.ids) < MIN_VISIBLE:
+            raise InputError(f"{sc.name}: only {len(det.ids)} targets detected (missing {det.missing}, "
+                             f"duplicated {det.duplicated}, ambiguous {det.ambiguous}); "
+                             f"the DLT needs {MIN_VISIBLE}")
+        a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free)
+        rep = report.build(sc, scene_file, model, det, a, truth_iop, truth_eop, noise_free)
+        names = ["report.md", "report.json"]
+        yield STAGES[4]
+        if img is not None:
+            rep["overlay_factor"] = overlay.overlay(img, det.ids, det.uv, a["uv_true"], staging / "overlay.png")
+            names = ["render.png", "overlay.png"] + names
+        rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+        write_text(staging / "report.md", report.markdown(rep))
+        write_json(staging / "report.json", rep)
+        publish(staging, out_dir, names)
+        return rep
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def publish(staging, out_dir, names):
+    """Move finished files from ``staging`` into ``out_dir``, report.json last: its
+    presence marks the output folder complete."""
+    ordered = [n for n in names if n != "report.json"] + [n for n in names if n == "report.json"]
+    for n in ordered:
+        os.replace(Path(staging) / n, Path(out_dir) / n)

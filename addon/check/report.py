@@ -1,0 +1,90 @@
+"""The check's report: its dict (this module owns its keys), the pass rule, report.md.
+
+Parameter names and units are ``vocabulary``'s: xp_mm, yp_mm, cx_mm, cy_mm (comparator
+mm), alpha_rad, X0, Y0, Z0 (ground units), omega_deg, phi_deg, kappa_deg. ``truth`` is read
+back from the camera Blender rendered; ``declared`` is the scene file's; ``recovered`` the
+collinearity refinement from the detections, with its predicted standard deviation
+``sigma``. A check passes when every |error| <= sigma_factor x sigma and (for rendered
+observations) the detection RMS is within the scene's tolerance.
+"""
+
+import math
+
+from ..core.dlt import dlt_from_orientation
+from ..core.rotation import wrap_angle
+from ..vocabulary import PARAMS
+
+
+def compare(truth, declared, recovered, sigma, sigma_factor):
+    """Per-parameter rows; angle errors are wrapped to (-180, 180] degrees."""
+    rows = {}
+    for k in PARAMS:
+        err = recovered[k] - truth[k]
+        if k.endswith("_deg"):
+            err = math.degrees(float(wrap_angle(math.radians(err))))
+        s = sigma[k]
+        ratio = err / s if s > 0 else (0.0 if err == 0 else math.inf)
+        rows[k] = {"truth": truth[k], "declared": declared[k], "truth_minus_declared": truth[k] - declared[k],
+                   "recovered": recovered[k], "error": err, "sigma": s, "error_over_sigma": ratio,
+                   "pass": bool(abs(err) <= sigma_factor * s) if s > 0 else bool(err == 0)}
+    return rows
+
+
+def failures(sc, analysis, noise_free):
+    """The pass rule: one line per failed condition (empty: the check passes)."""
+    out = [f"{k}: |error| {abs(r['error']):.3g} > {sc.sigma_factor} x sigma {r['sigma']:.3g}"
+           for k, r in analysis["parameters"].items() if not r["pass"]]
+    if not noise_free and analysis["detection_rms_px"] > sc.detection_rms_px:
+        out.append(f"detection RMS {analysis['detection_rms_px']:.4f} px > {sc.detection_rms_px} px")
+    return out
+
+
+def build(sc, scene_file, model, det, analysis, truth_iop, truth_eop, noise_free):
+    """The report dict, without ``timing_s`` and ``overlay_factor`` (added by the loop)."""
+    fails = failures(sc, analysis, noise_free)
+    return {
+        "scene": sc.name, "scene_file": str(scene_file) if scene_file else None,
+        "pass": not fails, "failures": fails, "camera_model": model,
+        "observations": "true projections (noise-free)" if noise_free else "detections",
+        "render": {"engine": sc.engine, "samples": sc.samples, "seed": sc.seed},
+        "targets": {"declared": len(sc.ids), "detected": len(det.ids), "used": len(det.ids),
+                    "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous,
+                    "notes": det.notes},
+        "tolerances": {"sigma_factor": sc.sigma_factor, "detection_rms_px": sc.detection_rms_px},
+        "approximate_orientation": {"angle_deg": sc.approx_angle_deg, "position": sc.approx_position,
+                                    "seed": sc.approx_seed},
+        "origin": sc.origin.tolist(),
+        "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
+        **{k: v for k, v in analysis.items() if k != "uv_true"},
+    }
+
+
+def timing(total_s, render_s):
+    return {"total": total_s, "render": render_s, "outside_render": total_s - render_s}
+
+
+def markdown(rep):
+    lines = [f"# dltlab check: {rep['scene']}", "",
+             f"**{'PASS' if rep['pass'] else 'FAIL'}**" + ("" if rep["pass"] else ": " + "; ".join(rep["failures"])), "",
+             f"Camera model in Blender: {rep['camera_model']}; engine {rep['render']['engine']}, "
+             f"{rep['render']['samples']} samples; observations: {rep['observations']}.", "",
+             f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
+             f"used {rep['targets']['used']}; missing {rep['targets']['missing']}, duplicated "
+             f"{rep['targets']['duplicated']}, ambiguous {rep['targets']['ambiguous']}.", "",
+             f"Detection residuals against the true projection: RMS {rep['detection_rms_px']:.4f} px, "
+             f"max {rep['detection_max_px']:.4f} px (tolerance {rep['tolerances']['detection_rms_px']} px).", "",
+             "| parameter | truth (Blender) | declared | recovered | error | sigma | error/sigma |",
+             "|---|---|---|---|---|---|---|"]
+    for k, r in rep["parameters"].items():
+        lines.append(f"| {k} | {r['truth']:.9g} | {r['declared']:.9g} | {r['recovered']:.9g} | {r['error']:.3e} | "
+                     f"{r['sigma']:.3e} | {r['error_over_sigma']:+.2f} |")
+    c = rep["conditioning"]
+    lines += ["", f"DLT: sigma0 {rep['dlt']['sigma0_px']:.4f} px, condition number {rep['dlt']['condition_number']:.4g}; "
+              f"plane-normal angles {c['normal_angles_deg']}; cond(D) {c['cond_D']:.4g}, "
+              f"cond(D, unit rows) {c['cond_D_unit_rows']:.4g}.",
+              f"Refinement: sigma0 {rep['refinement']['sigma0_px']:.4f} px, free {', '.join(rep['refinement']['free'])}.",
+              f"Pass rule: every |error| <= {rep['tolerances']['sigma_factor']} sigma and detection RMS <= "
+              f"{rep['tolerances']['detection_rms_px']} px.", "",
+              f"Time: {rep['timing_s']['total']:.2f} s in all, render call {rep['timing_s']['render']:.2f} s, "
+              f"outside the render {rep['timing_s']['outside_render']:.2f} s.", ""]
+    return "\n".join(lines)

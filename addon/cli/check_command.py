@@ -1,0 +1,32 @@
+"""``dltlab check``: the Blender closed loop on one scene."""
+
+from ..errors import EXIT_FAIL, EXIT_OK, InputError
+from .output import emit
+
+
+def cmd_check(args):
+    from ..check import loop
+
+    if args.samples is not None and args.samples < 1:
+        raise InputError(f"--samples must be >= 1; got {args.samples}")
+    rep = loop.run_check(args.scene, args.out, noise_free=args.noise_free, progress=True,
+                             engine=args.engine, samples=args.samples)
+    if args.json:
+        emit(rep)
+    else:
+        print(f"{rep['scene']}: {'PASS' if rep['pass'] else 'FAIL'}  ({rep['camera_model']} camera, "
+              f"{rep['observations']})")
+        t = rep["targets"]
+        print(f"targets declared {t['declared']}, detected {t['detected']}, used {t['used']}; "
+              f"missing {t['missing']}, duplicated {t['duplicated']}, ambiguous {t['ambiguous']}")
+        print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
+        print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
+        for k, r in rep["parameters"].items():
+            print(f"  {k:<10} {r['truth']:16.8f} {r['recovered']:16.8f} {r['error']:+11.3e} "
+                  f"{r['sigma']:10.3e} {r['error_over_sigma']:+8.2f}")
+        for f in rep["failures"]:
+            print(f"  fails: {f}")
+        ts = rep["timing_s"]
+        print(f"time {ts['total']:.2f} s (render {ts['render']:.2f} s, outside {ts['outside_render']:.2f} s); "
+              f"wrote {args.out}/report.json")
+    return EXIT_OK if rep["pass"] else EXIT_FAIL

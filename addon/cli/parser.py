@@ -1,0 +1,91 @@
+"""The command line's parser: every command, its options and their help."""
+
+import argparse
+
+from .. import __version__, core
+from ..dataset.poses import KINDS
+from ..errors import EXIT_BAD_INPUT
+from ..scene_file import ENGINES
+from .check_command import cmd_check
+from .core_commands import cmd_decompose, cmd_estimate, cmd_forward, cmd_tables
+from .dataset_command import cmd_dataset, cmd_dataset_verify
+
+DESCRIPTION = ("dltlab: the collinearity equations and the 11-parameter DLT, checked end to end "
+               "through Blender renders.")
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def build_parser():
+    p = Parser(prog="dltlab", description=DESCRIPTION)
+    p.add_argument("--version", action="version", version=f"dltlab {__version__}")
+    sub = p.add_subparsers(dest="cmd", parser_class=Parser, title="commands", metavar="COMMAND")
+
+    t = sub.add_parser("tables", help="recompute every table of the seed's Experimental Results")
+    t.add_argument("--sigma-mm", type=float, default=0.005, help="image noise for the analysis' predicted std")
+    t.set_defaults(func=cmd_tables)
+
+    f = sub.add_parser("forward", help="DLT parameters (and image points) from IOP and EOP")
+    f.add_argument("--iop", nargs=5, type=float, required=True, metavar=("XP", "YP", "CX", "CY", "ALPHA"))
+    f.add_argument("--eop", nargs=6, type=float, required=True,
+                   metavar=("X0", "Y0", "Z0", "OMEGA", "PHI", "KAPPA"), help="angles in degrees")
+    f.add_argument("--points", help="CSV with header id,X,Y,Z")
+    f.set_defaults(func=cmd_forward)
+
+    e = sub.add_parser("estimate", help="DLT, IOP/EOP by every method and the refinement from control points")
+    e.add_argument("file", help="CSV with header id,X,Y,Z,x,y")
+    e.add_argument("--method", choices=core.dlt.METHODS, default="normalized")
+    e.add_argument("--sign-rule", choices=core.decomposition.SIGN_RULES, default=None,
+                   help="how to fix the sign of lambda (default: depth of the control points)")
+    e.add_argument("--free-iop", default="xp,yp,cx,cy,alpha",
+                   help="comma-separated IOP to estimate in the refinement ('' for EOP only)")
+    e.set_defaults(func=cmd_estimate)
+
+    d = sub.add_parser("decompose", help="IOP and EOP from L1..L11 by every method")
+    d.add_argument("L", nargs=11, type=float, metavar="L")
+    d.add_argument("--sign-rule", choices=core.decomposition.SIGN_RULES, default=None,
+                   help="how to fix the sign of lambda (default: det, i.e. a proper rotation)")
+    d.set_defaults(func=cmd_decompose)
+
+    c = sub.add_parser("check", help="render the scene in Blender, detect, recover the camera, compare")
+    c.add_argument("--scene", help="scene file (default: the built-in seed Exp. 1 scene)")
+    c.add_argument("--out", default="out", help="output folder (render.png, overlay.png, report.json, report.md)")
+    c.add_argument("--noise-free", action="store_true",
+                   help="use the true projections of Blender's camera instead of rendering")
+    c.add_argument("--engine", choices=ENGINES, help="override the scene's engine")
+    c.add_argument("--samples", type=int, help="override the scene's sample count")
+    c.set_defaults(func=cmd_check)
+
+    ds = sub.add_parser("dataset", help="render a synthetic dataset with exact ground truth "
+                                         "('dltlab dataset verify DIR' re-checks one)")
+    ds.add_argument("--scene", help="scene file (required)")
+    ds.add_argument("--views", type=int, help="number of views (> 0, required)")
+    ds.add_argument("--out", help="dataset folder (empty, or this dataset's for --resume; required)")
+    ds.add_argument("--poses", choices=KINDS, default="random")
+    ds.add_argument("--seed", type=int, default=0)
+    ds.add_argument("--workers", type=int, default=1, help="worker processes, each with its own bpy")
+    ds.add_argument("--shard", default="0/1", help="I/N: render views v with v %% N == I")
+    ds.add_argument("--resume", action="store_true", help="finish a dataset a killed run left")
+    ds.add_argument("--scheduler", help="run on Dask distributed: a scheduler address, or 'local' for a "
+                                        "LocalCluster of --workers processes")
+    ds.add_argument("--min-visible", type=int, default=6, help="redraw views that see fewer targets")
+    ds.add_argument("--box", type=float, help="random: position range per axis (ground units)")
+    ds.add_argument("--jitter", type=float, help="random: look-at jitter (ground units)")
+    ds.add_argument("--roll-deg", type=float, help="random: roll range (degrees)")
+    ds.add_argument("--angle-deg", type=float,
+                    help="random: omega/phi/kappa ranges around the declared ones (degrees), instead of look-at")
+    ds.add_argument("--overlap", type=float, help="strip: forward overlap (0..1)")
+    ds.add_argument("--side-overlap", type=float, help="strip: side overlap (0..1)")
+    ds.add_argument("--strips", type=float, help="strip: number of strips")
+    ds.set_defaults(func=cmd_dataset, parser=ds)
+    ds_sub = ds.add_subparsers(dest="dataset_cmd", parser_class=Parser, title="subcommands", metavar="verify")
+    v = ds_sub.add_parser("verify", help="re-check a dataset's checksums and ground truth")
+    v.add_argument("dir")
+    v.set_defaults(func=cmd_dataset_verify)
+
+    for sp in (t, f, e, d, c, ds, v):
+        sp.add_argument("--json", action="store_true", help="print one JSON object")
+    return p

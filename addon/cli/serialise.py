@@ -1,0 +1,38 @@
+"""The core commands' JSON (``forward``, ``estimate``, ``decompose``): IOP keys xp, yp,
+cx, cy, alpha in the user's own image units, angles in degrees."""
+
+import math
+
+import numpy as np
+
+from .. import core
+
+
+def iop_json(iop):
+    return {"xp": iop.xp, "yp": iop.yp, "cx": iop.cx, "cy": iop.cy, "alpha": iop.alpha}
+
+
+def eop_json(eop):
+    return {"X0": eop.X0, "Y0": eop.Y0, "Z0": eop.Z0, "omega_deg": math.degrees(eop.omega_rad),
+            "phi_deg": math.degrees(eop.phi_rad), "kappa_deg": math.degrees(eop.kappa_rad)}
+
+
+def decomposition_json(d):
+    out = {"iop": iop_json(d.iop()), "eop": eop_json(d.eop()), "K": d.K.tolist(), "R": d.R.tolist(),
+           "lambda": float(d.lam), "sign_rule": d.sign_rule}
+    if d.K_raw is not None:
+        out["K_raw"] = d.K_raw.tolist()
+        out["R_raw"] = d.R_raw.tolist()
+        out["det_R_raw"] = float(np.linalg.det(d.R_raw))
+    return out
+
+
+def all_methods(L, XYZ=None, sign_rule=None):
+    return {m: core.decompose(L, m, sign_rule=sign_rule, XYZ=XYZ) for m in core.decomposition.METHODS}
+
+
+def std_json(std):
+    out = {k: std[k] for k in ("xp", "yp", "cx", "cy", "alpha", "X0", "Y0", "Z0")}
+    for a in ("omega", "phi", "kappa"):
+        out[f"{a}_deg"] = math.degrees(std[f"{a}_rad"])
+    return out

@@ -1,0 +1,16 @@
+"""Synthetic datasets with exact ground truth (``dltlab dataset``).
+
+* ``config``     the settings, validated, and each view's pose plan;
+* ``poses``      random, orbit and strip camera poses (pure);
+* ``worker``     one worker renders its views: render, detections, ground truth;
+* ``truth``      a view's ground-truth dict, and its check against itself;
+* ``executors``  worker processes on this machine, or a Dask cluster;
+* ``exports``    COLMAP text model and OpenCV FileStorage YAML (pure);
+* ``manifest``   exports and manifest once complete, and ``verify``;
+* ``generate``   the run: plan, render what is missing, finish.
+"""
+
+from .generate import complete_views, generate
+from .manifest import finish, verify
+
+__all__ = ["complete_views", "generate", "finish", "verify"]

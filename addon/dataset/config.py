@@ -1,0 +1,49 @@
+"""A dataset's settings (``dataset.json``), validated, and the plan of each view's pose."""
+
+import math
+
+from .. import scene_file
+from ..errors import InputError
+from ..scene_file import MIN_VISIBLE
+from . import poses
+
+MAX_ATTEMPTS = 200   # random poses redrawn at most this often before a view is refused
+
+
+def parse_shard(spec):
+    try:
+        i, n = (int(x) for x in spec.split("/"))
+    except (ValueError, AttributeError):
+        raise InputError(f"--shard must be I/N with integers, 0 <= I < N; got {spec!r}") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise InputError(f"--shard must be I/N with 0 <= I < N; got {spec!r}")
+    return i, n
+
+
+def settings(scene_path, views, kind, seed, min_visible, pose_options):
+    """(Scene, the settings dict written to dataset.json); InputError naming a bad option."""
+    if not (isinstance(views, int) and views > 0):
+        raise InputError(f"--views must be a positive integer; got {views}")
+    if kind not in poses.KINDS:
+        raise InputError(f"--poses must be one of {poses.KINDS}; got {kind!r}")
+    if min_visible < MIN_VISIBLE:
+        raise InputError(f"--min-visible must be >= {MIN_VISIBLE} (the DLT needs {MIN_VISIBLE} points); "
+                         f"got {min_visible}")
+    for k, v in pose_options.items():
+        if v is not None and (not math.isfinite(v) or v < 0):
+            raise InputError(f"--{k.replace('_', '-')} must be a finite number >= 0; got {v}")
+    sc = scene_file.load(scene_path)
+    return sc, {"scene": sc.raw, "views": views, "poses": kind, "seed": seed,
+                "min_visible": min_visible, "pose_options": {k: v for k, v in pose_options.items() if v is not None}}
+
+
+def plan(sc, cfg, view):
+    """(Eop, redraws) for one view: the first pose that sees ``min_visible`` targets."""
+    for attempt in range(MAX_ATTEMPTS):
+        eop = poses.pose(cfg["poses"], sc, view, cfg["views"], cfg["seed"], attempt, **cfg["pose_options"])
+        if scene_file.visible(sc, sc.iop, eop).sum() >= cfg["min_visible"]:
+            return eop, attempt
+        if cfg["poses"] != "random":
+            break  # orbit and strip poses do not change with the attempt
+    raise InputError(f"view {view}: no {cfg['poses']} pose in {attempt + 1} tries sees "
+                     f"{cfg['min_visible']} targets; widen the ranges or lower --min-visible")

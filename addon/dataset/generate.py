@@ -1,0 +1,82 @@
+"""A dataset run from its settings to its manifest: ``dltlab dataset``.
+
+Layout of DIR:
+  dataset.json            the generator settings (written first; a folder holding other
+                          settings is refused)
+  views/NNNNNN.png        the render (16-bit grey PNG)
+  views/NNNNNN.det.json   detections [{id, u, v}] (px, first pixel centre at 0)
+  views/NNNNNN.json       ground truth (written last per view: its presence marks the view
+                          complete): IOP/EOP in the seed's terms, DLT L1..L11, OpenCV K, R, t,
+                          the Blender camera's own parameters, and every target's true
+                          projection and visibility (in front and inside the frame)
+  colmap/, opencv/        exports (``exports``), written when every view is present
+  manifest.json           generator settings, versions, seed, SHA-256 of every file;
+                          written last, when every view is present (``manifest``)
+
+Determinism: poses depend only on (seed, view, attempt) (``poses``, planned by ``config``); a view whose pose
+sees fewer than ``min_visible`` targets is redrawn (attempt + 1) and the number of redraws
+is recorded. The ground-truth JSON holds no timings, paths or checksums, so it is the same
+byte for byte whatever the workers, shards or resumes. Files are written under temporary
+names and renamed (``atomic``); a run killed at any moment resumes with ``--resume``.
+Views are rendered by ``executors`` (worker processes or Dask), each view by ``worker``.
+"""
+
+import json
+from pathlib import Path
+
+from ..atomic import is_temporary, write_json
+from ..errors import InputError
+from .config import parse_shard, plan, settings
+from .executors import run_dask, run_local
+from .manifest import finish
+from .worker import JSON_FORMAT, view_path
+
+
+def complete_views(out, n):
+    return {i for i in range(n) if all(view_path(out, i, s).exists() for s in (".json", ".png", ".det.json"))}
+
+
+def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
+             min_visible=6, progress=True, scheduler=None, **pose_options):
+    """Render a dataset (or this shard of it). Returns a summary dict."""
+    sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options)
+    si, sn = parse_shard(shard)
+    if not (isinstance(workers, int) and workers >= 1):
+        raise InputError(f"--workers must be >= 1; got {workers}")
+    out = Path(out)
+    existing = out / "dataset.json"
+    if existing.exists():
+        try:
+            old = json.loads(existing.read_text())
+        except json.JSONDecodeError:
+            raise InputError(f"{out}: dataset.json is unreadable; not a dltlab dataset folder") from None
+        if old != cfg:
+            raise InputError(f"{out} holds another dataset (different scene or settings); choose an empty folder")
+        if not resume and sn == 1 and complete_views(out, views):
+            raise InputError(f"{out} already holds views of this dataset; add --resume to finish it")
+    elif out.exists() and any(out.iterdir()):
+        raise InputError(f"{out} is not empty and holds no dltlab dataset; choose an empty folder")
+    (out / "views").mkdir(parents=True, exist_ok=True)
+    if not existing.exists():
+        write_json(existing, cfg, **JSON_FORMAT)
+    for stale in (out / "views").iterdir():
+        if is_temporary(stale):
+            stale.unlink()  # left by a killed run
+    done = complete_views(out, views)
+    todo = [v for v in range(views) if v % sn == si and v not in done]
+    jobs = []
+    redrawn = 0
+    for v in todo:
+        eop, r = plan(sc, cfg, v)
+        redrawn += r
+        jobs.append((v, eop.as_array().tolist(), r))
+    if scheduler:
+        run_dask(cfg, out, jobs, workers, progress, scheduler)
+    else:
+        run_local(cfg, out, jobs, workers, progress)
+    present = complete_views(out, views)
+    summary = {"views": views, "rendered": len(jobs), "present": len(present), "redrawn": redrawn,
+               "complete": len(present) == views, "shard": f"{si}/{sn}"}
+    if summary["complete"]:
+        finish(out, cfg)
+    return summary

@@ -1,0 +1,80 @@
+"""A finished dataset's exports and manifest (``finish``), and its verification
+(``verify``). The manifest is written last, when every view is present: its presence
+marks the dataset complete."""
+
+import hashlib
+import json
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..atomic import write_json
+from . import exports
+from .truth import check_view
+from .worker import JSON_FORMAT, view_path
+
+
+def sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def finish(out, cfg):
+    """Exports and the manifest (last), once every view is present."""
+    import bpy
+    import cv2
+
+    out = Path(out)
+    views = [json.loads(view_path(out, v, ".json").read_text()) for v in range(cfg["views"])]
+    exports.write_colmap(views, out / "colmap")
+    (out / "opencv").mkdir(exist_ok=True)
+    for v in views:
+        exports.write_opencv_yaml(v, out / "opencv" / f"{v['view']:06d}.yml")
+    files = sorted(p for p in out.rglob("*") if p.is_file() and p.name != "manifest.json"
+                   and not p.name.startswith("."))   # hidden: temporaries (``atomic``) and the like
+    manifest = {
+        "generator": "dltlab dataset", "settings": {k: v for k, v in cfg.items() if k != "scene"},
+        "scene_name": cfg["scene"]["name"], "seed": cfg["seed"], "views": cfg["views"],
+        "redrawn": sum(v["redraws"] for v in views),
+        "versions": {"dltlab": __version__, "bpy": bpy.app.version_string, "opencv": cv2.__version__,
+                     "numpy": np.__version__, "python": platform.python_version()},
+        "files": {str(p.relative_to(out)): sha256(p) for p in files},
+    }
+    write_json(out / "manifest.json", manifest, **JSON_FORMAT)
+    return manifest
+
+
+def verify(out):
+    """Re-check a dataset: checksums, missing views, and the stored ground truth against
+    the stored projections. Returns (ok, problems)."""
+    out = Path(out)
+    problems = []
+    mpath = out / "manifest.json"
+    if not mpath.exists():
+        return False, [f"{out}: no manifest.json (the dataset is incomplete or not a dltlab dataset)"]
+    try:
+        manifest = json.loads(mpath.read_text())
+    except json.JSONDecodeError:
+        return False, [f"{mpath}: not valid JSON"]
+    for rel, digest in manifest["files"].items():
+        p = out / rel
+        if not p.exists():
+            problems.append(f"missing: {rel}")
+        elif sha256(p) != digest:
+            problems.append(f"corrupt (checksum): {rel}")
+    for v in range(manifest["views"]):
+        p = view_path(out, v, ".json")
+        if not p.exists():
+            problems.append(f"missing view {v}")
+            continue
+        try:
+            t = json.loads(p.read_text())
+            problems.extend(check_view(t))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            problems.append(f"view {v}: unreadable ground truth ({exc})")
+    return not problems, problems

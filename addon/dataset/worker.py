@@ -1,0 +1,47 @@
+"""Where a dataset view is written: one worker process renders its share of the views
+(needs bpy). The scene is built once; between views only the camera moves.
+
+Per view, each file under a temporary name and renamed (``atomic``): the render
+(``NNNNNN.png``), the detections (``NNNNNN.det.json``) and last the ground truth
+(``NNNNNN.json``), whose presence marks the view complete.
+"""
+
+from dataclasses import replace
+from pathlib import Path
+
+from .. import scene_file
+from ..atomic import write_json, write_with
+from ..check.observe import detect_targets
+from ..core import Eop
+from ..detect import read_image
+from .truth import view_truth
+
+JSON_FORMAT = {"indent": 1, "sort_keys": True}   # every JSON file of a dataset
+
+
+def view_path(out, view, suffix):
+    return Path(out) / "views" / f"{view:06d}{suffix}"
+
+
+def render_views(cfg, out, jobs, threads, on_done=None):
+    """Render ``jobs`` [(view, EOP values, redraws)] of the dataset ``cfg`` into ``out``,
+    calling ``on_done(view)`` after each."""
+    from ..blender import build, camera, render
+
+    sc = replace(scene_file.validate(cfg["scene"], "dataset scene"), threads=threads)
+    bscene, cam = build.fresh_scene(sc)
+    for view, eop_values, redraws in jobs:
+        eop = Eop(*eop_values)
+        build.move_camera(cam, eop, sc)
+        png = write_with(view_path(out, view, ".png"), lambda tmp: render.render_still(bscene, tmp))
+        iop_b, eop_b, _ = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
+        det = detect_targets(replace(sc, eop=eop), read_image(png))
+        write_json(view_path(out, view, ".det.json"),
+                   {"view": view, "detections": [{"id": int(i), "u": float(u), "v": float(v)}
+                                                 for i, (u, v) in zip(det.ids, det.uv)],
+                    "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous},
+                   **JSON_FORMAT)
+        truth = view_truth(sc, view, redraws, iop_b, eop_b, camera.describe(cam, bscene))
+        write_json(view_path(out, view, ".json"), truth, **JSON_FORMAT)    # last: the view is complete
+        if on_done is not None:
+            on_done(view)

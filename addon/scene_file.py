@@ -1,0 +1,306 @@
+"""Scene files: one experiment for the Blender check, validated with JSON Schema.
+
+A scene (``scenes/*.json``) holds the camera in the seed's DLT model, the targets and the
+render settings. Camera fields: cx_mm, cy_mm, alpha_rad, xp_mm, yp_mm in comparator
+millimetres; X0, Y0, Z0 in ground units (metres); omega/phi/kappa in degrees; the pixel
+grid is the comparator: pixel (u right, v down, first pixel centre at 0) is at
+x = (u - (W-1)/2) * pitch, y = ((H-1)/2 - v) * pitch (``dltlab.core.frames``).
+
+This module is pure (no bpy): scripts and tests use it directly. Every problem becomes
+one InputError line naming the field.
+
+Which Blender camera shows a scene's camera is decided here, once
+(``resolve_camera_model``): Blender's native camera has no skew, so alpha != 0 needs the
+Cycles custom (OSL) camera.
+"""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+
+from .core import Eop, Iop
+from .core.dlt import PLANARITY_TOL
+from .core.frames import project_to_pixels
+from .errors import InputError
+
+ENGINES = ("CYCLES", "BLENDER_WORKBENCH")
+TARGET_KINDS = ("disc", "aruco")
+CAMERA_MODELS = ("auto", "native", "custom")
+DEFAULT_DICTIONARY = "DICT_4X4_250"
+# Defaults of the optional blocks (README, "Scene files").
+DEFAULT_APPROX_ANGLE_DEG = 0.5      # approximate orientation: each angle off by this much
+DEFAULT_APPROX_POSITION_FRACTION = 0.01  # ... and the centre by this share of the object distance
+DEFAULT_SIGMA_FACTOR = 4.0          # pass: every |error| <= this many predicted sigmas
+DEFAULT_DETECTION_RMS_PX = 0.05     # pass: detection RMS against the true projection
+MIN_VISIBLE = 6                     # the 11-parameter DLT needs 6 points
+
+
+def resolve_camera_model(iop: Iop, requested: str = "auto") -> str:
+    """'native' or 'custom': the Blender camera that shows ``iop``. Blender's native
+    camera has no skew, so alpha != 0 needs the Cycles custom (OSL) camera; 'auto' takes
+    the native one wherever it applies. InputError for 'native' with alpha != 0."""
+    if requested not in CAMERA_MODELS:
+        raise InputError(f"camera.model must be one of {CAMERA_MODELS}; got {requested!r}")
+    if requested == "native" and iop.alpha != 0.0:
+        raise InputError(f"camera.model: Blender's native camera has no skew; alpha = {iop.alpha} "
+                         "needs the custom camera (model 'custom' or 'auto')")
+    if requested == "custom" or iop.alpha != 0.0:
+        return "custom"
+    return "native"
+
+_NUM = {"type": "number"}
+_POS = {"type": "number", "exclusiveMinimum": 0}
+_VEC3 = {"type": "array", "items": _NUM, "minItems": 3, "maxItems": 3}
+
+SCHEMA = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "dltlab scene",
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["name", "camera", "targets", "render"],
+    "properties": {
+        "name": {"type": "string", "minLength": 1},
+        "description": {"type": "string"},
+        "camera": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["xp_mm", "yp_mm", "cx_mm", "cy_mm", "alpha_rad", "X0", "Y0", "Z0",
+                         "omega_deg", "phi_deg", "kappa_deg", "width_px", "height_px", "pixel_pitch_mm"],
+            "properties": {
+                "xp_mm": _NUM, "yp_mm": _NUM, "cx_mm": _POS, "cy_mm": _POS, "alpha_rad": _NUM,
+                "X0": _NUM, "Y0": _NUM, "Z0": _NUM,
+                "omega_deg": _NUM, "phi_deg": _NUM, "kappa_deg": _NUM,
+                "width_px": {"type": "integer", "minimum": 1, "maximum": 16384},
+                "height_px": {"type": "integer", "minimum": 1, "maximum": 16384},
+                "pixel_pitch_mm": _POS,
+                "model": {"enum": list(CAMERA_MODELS),
+                          "description": "Blender camera: native where it can represent the camera (auto)"},
+            },
+        },
+        "targets": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["kind", "size", "points"],
+            "properties": {
+                "kind": {"enum": list(TARGET_KINDS)},
+                "size": {**_POS, "description": "disc diameter or marker side, ground units"},
+                "normal": {"oneOf": [{"const": "camera"}, _VEC3],
+                           "description": "'camera' (face the perspective centre) or a ground vector"},
+                "dictionary": {"type": "string", "pattern": "^DICT_"},
+                "points": {
+                    "type": "array", "minItems": 6,
+                    "items": {
+                        "type": "object", "additionalProperties": False,
+                        "required": ["id", "X", "Y", "Z"],
+                        "properties": {"id": {"type": "integer", "minimum": 0},
+                                       "X": _NUM, "Y": _NUM, "Z": _NUM, "normal": _VEC3},
+                    },
+                },
+            },
+        },
+        "render": {
+            "type": "object",
+            "additionalProperties": False,
+            "required": ["engine", "samples", "seed"],
+            "properties": {
+                "engine": {"enum": list(ENGINES)},
+                "samples": {"type": "integer", "minimum": 1, "maximum": 65536},
+                "seed": {"type": "integer", "minimum": 0},
+                "threads": {"type": "integer", "minimum": 0},
+            },
+        },
+        "origin": {**_VEC3, "description": "local origin subtracted before Blender (default: target centroid)"},
+        "approximate": {
+            "type": "object", "additionalProperties": False,
+            "description": "how far the approximate orientation used for disc correspondence is from the declared one",
+            "properties": {"angle_deg": {"type": "number", "minimum": 0},
+                           "position": {"type": "number", "minimum": 0},
+                           "seed": {"type": "integer", "minimum": 0}},
+        },
+        "tolerances": {
+            "type": "object", "additionalProperties": False,
+            "properties": {"sigma_factor": _POS, "detection_rms_px": _POS},
+        },
+    },
+}
+_VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
+
+
+@dataclass
+class Scene:
+    name: str
+    iop: Iop                      # mm
+    eop: Eop                      # ground units, radians
+    width_px: int
+    height_px: int
+    pitch_mm: float
+    camera_model: str             # auto | native | custom
+    target_kind: str
+    target_size: float
+    target_normal: object         # "camera" or (3,) array
+    dictionary: str
+    ids: list
+    points: np.ndarray            # (N, 3) ground
+    point_normals: list           # per point: None or (3,) array
+    engine: str
+    samples: int
+    seed: int
+    threads: int
+    origin: np.ndarray            # (3,) local origin
+    approx_angle_deg: float
+    approx_position: float
+    approx_seed: int
+    sigma_factor: float
+    detection_rms_px: float
+    raw: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def blender_camera(self) -> str:
+        """'native' or 'custom' (``resolve_camera_model``)."""
+        return resolve_camera_model(self.iop, self.camera_model)
+
+    def target_normals(self) -> np.ndarray:
+        """(N, 3) ground normals of the targets: a point's own, else the scene's vector,
+        else ("camera") towards the declared perspective centre."""
+        out = np.empty_like(self.points)
+        for k, (P, n) in enumerate(zip(self.points, self.point_normals)):
+            if n is None:
+                n = self.eop.centre - P if isinstance(self.target_normal, str) else self.target_normal
+            out[k] = n
+        return out
+
+
+def _where(err):
+    path = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in err.absolute_path).lstrip(".")
+    return path or "scene"
+
+
+def validate(data, source="scene"):
+    """Validate a parsed scene dict; returns a Scene or raises InputError (one line)."""
+    errors = sorted(_VALIDATOR.iter_errors(data), key=lambda e: (list(e.absolute_path), e.message))
+    if errors:
+        err = jsonschema.exceptions.best_match(errors)
+        raise InputError(f"{source}: {_where(err)}: {err.message}")
+    cam, tg, rd = data["camera"], data["targets"], data["render"]
+    ids = [p["id"] for p in tg["points"]]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise InputError(f"{source}: targets.points: duplicate id(s) {dup}")
+    pts = np.array([[p["X"], p["Y"], p["Z"]] for p in tg["points"]], dtype=float)
+    sv = np.linalg.svd(pts - pts.mean(0), compute_uv=False)
+    if sv[1] <= PLANARITY_TOL * sv[0]:
+        raise InputError(f"{source}: targets.points: the targets are collinear; the DLT needs a 3-D field")
+    if sv[2] <= PLANARITY_TOL * sv[0]:
+        raise InputError(f"{source}: targets.points: the targets are coplanar; the 11-parameter DLT "
+                         "is singular for a planar field")
+    normal = tg.get("normal", "camera")
+    for where, n in [("targets.normal", normal)] + [(f"targets.points[{k}].normal", p.get("normal"))
+                                                    for k, p in enumerate(tg["points"])]:
+        if isinstance(n, list) and not np.linalg.norm(n) > 0:
+            raise InputError(f"{source}: {where}: a normal must not be the zero vector")
+    iop = Iop(cam["xp_mm"], cam["yp_mm"], cam["cx_mm"], cam["cy_mm"], cam["alpha_rad"])
+    eop = Eop.from_degrees(cam["X0"], cam["Y0"], cam["Z0"], cam["omega_deg"], cam["phi_deg"], cam["kappa_deg"])
+    if tg["kind"] == "aruco":
+        _check_dictionary(tg.get("dictionary", DEFAULT_DICTIONARY), ids, source)
+    origin = np.array(data.get("origin", pts.mean(0).round(0).tolist()), dtype=float)
+    ap, tol = data.get("approximate", {}), data.get("tolerances", {})
+    scene = Scene(
+        name=data["name"], iop=iop, eop=eop, width_px=cam["width_px"], height_px=cam["height_px"],
+        pitch_mm=float(cam["pixel_pitch_mm"]), camera_model=cam.get("model", "auto"),
+        target_kind=tg["kind"], target_size=float(tg["size"]),
+        target_normal=normal if normal == "camera" else np.array(normal, float),
+        dictionary=tg.get("dictionary", DEFAULT_DICTIONARY), ids=ids, points=pts,
+        point_normals=[np.array(p["normal"], float) if "normal" in p else None for p in tg["points"]],
+        engine=rd["engine"], samples=rd["samples"], seed=rd["seed"], threads=rd.get("threads", 0),
+        origin=origin, approx_angle_deg=float(ap.get("angle_deg", DEFAULT_APPROX_ANGLE_DEG)),
+        approx_position=float(ap.get("position", DEFAULT_APPROX_POSITION_FRACTION
+                                     * float(np.linalg.norm(eop.centre - pts.mean(0))))),
+        approx_seed=int(ap.get("seed", 0)),
+        sigma_factor=float(tol.get("sigma_factor", DEFAULT_SIGMA_FACTOR)),
+        detection_rms_px=float(tol.get("detection_rms_px", DEFAULT_DETECTION_RMS_PX)), raw=data)
+    _check_visibility(scene, source)
+    zero = np.flatnonzero(np.linalg.norm(scene.target_normals(), axis=1) == 0)
+    if len(zero):
+        k = int(zero[0])
+        raise InputError(f"{source}: targets.points[{k}]: the target sits at the perspective centre")
+    try:
+        scene.blender_camera
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    return scene
+
+
+def _check_dictionary(name, ids, source):
+    import cv2
+
+    if not hasattr(cv2.aruco, name):
+        raise InputError(f"{source}: targets.dictionary: unknown ArUco dictionary {name!r}")
+    size = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name)).bytesList.shape[0]
+    if max(ids) >= size:
+        raise InputError(f"{source}: targets.points: id {max(ids)} is outside {name} (ids 0..{size - 1})")
+
+
+def visible(scene: Scene, iop: Iop = None, eop: Eop = None) -> np.ndarray:
+    """(N,) bool: which targets the camera (default: the scene's) sees in its frame."""
+    iop = scene.iop if iop is None else iop
+    eop = scene.eop if eop is None else eop
+    return project_to_pixels(scene.points, iop, eop, scene.width_px, scene.height_px, scene.pitch_mm).visible
+
+
+def _check_visibility(scene, source):
+    inside = visible(scene)
+    if not inside.any():
+        raise InputError(f"{source}: camera: the camera sees none of the {len(scene.points)} targets")
+    if inside.sum() < MIN_VISIBLE:
+        raise InputError(f"{source}: camera: the camera sees only {int(inside.sum())} targets; "
+                         f"the DLT needs {MIN_VISIBLE}")
+
+
+def load(path):
+    """Read and validate a scene file; InputError (one line) on any problem."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read scene {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"scene {path} is not a UTF-8 text file") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except InputError as exc:
+        raise InputError(f"scene {path}: {str(exc).removeprefix('scene: ')}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"scene {path}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    return validate(data, source=str(path))
+
+
+def _reject_constant(name):
+    raise InputError(f"scene: {name} is not a finite number; JSON numbers must be finite")
+
+
+def dumps(data):
+    """A scene dict as the canonical file text (2-space indent, trailing newline)."""
+    return json.dumps(data, indent=2, allow_nan=False) + "\n"
+
+
+def seed_scene_dict(experiment="exp1", engine="CYCLES", samples=16):
+    """The seed's experiment as a scene dict (the built-in default scene is 'exp1')."""
+    from .core.slides import printed
+
+    i = printed.INPUTS[experiment]
+    return {
+        "name": f"seed-{experiment}",
+        "description": f"The seed slides' {'Experiment 1' if experiment == 'exp1' else 'Experiment 2'}: "
+                       "its IOP/EOP and eight object points, as 12 m emissive discs.",
+        "camera": {"xp_mm": i["xp"], "yp_mm": i["yp"], "cx_mm": i["cx"], "cy_mm": i["cy"],
+                   "alpha_rad": i["alpha"], "X0": i["X0"], "Y0": i["Y0"], "Z0": i["Z0"],
+                   "omega_deg": i["omega_deg"], "phi_deg": i["phi_deg"], "kappa_deg": i["kappa_deg"],
+                   "width_px": 2600, "height_px": 2600, "pixel_pitch_mm": 0.1},
+        "targets": {"kind": "disc", "size": 12.0, "normal": "camera",
+                    "points": [{"id": k + 1, "X": X, "Y": Y, "Z": Z} for k, (X, Y, Z) in enumerate(printed.POINTS)]},
+        "render": {"engine": engine, "samples": samples, "seed": 0},
+        "origin": [1000.0, 1000.0, 100.0],
+    }

@@ -1,0 +1,51 @@
+"""The one JSON vocabulary for a camera, with units in the keys.
+
+The check's report and the dataset's ground truth write a camera as
+    xp_mm, yp_mm, cx_mm, cy_mm   comparator millimetres (cx, cy > 0)
+    alpha_rad                    the comparator's non-orthogonality (shear of K)
+    X0, Y0, Z0                   ground units
+    omega_deg, phi_deg, kappa_deg
+and a parameter's standard deviation under the same key. Scene files use the same keys.
+(The core commands ``dltlab forward|estimate|decompose`` keep xp, yp, cx, cy, alpha:
+their image units are whatever the user's are.)
+"""
+
+import math
+
+from .core import Eop, Iop
+
+IOP_KEYS = ("xp_mm", "yp_mm", "cx_mm", "cy_mm", "alpha_rad")
+EOP_KEYS = ("X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg")
+PARAMS = IOP_KEYS + EOP_KEYS
+_ANGLES = ("omega", "phi", "kappa")
+
+
+def iop_values(iop: Iop) -> dict:
+    return {"xp_mm": iop.xp, "yp_mm": iop.yp, "cx_mm": iop.cx, "cy_mm": iop.cy, "alpha_rad": iop.alpha}
+
+
+def eop_values(eop: Eop) -> dict:
+    return {"X0": eop.X0, "Y0": eop.Y0, "Z0": eop.Z0,
+            **{f"{a}_deg": math.degrees(getattr(eop, f"{a}_rad")) for a in _ANGLES}}
+
+
+def camera_values(iop: Iop, eop: Eop) -> dict:
+    """{key: value} for an (Iop, Eop) pair, in PARAMS order."""
+    return {**iop_values(iop), **eop_values(eop)}
+
+
+def std_values(std: dict) -> dict:
+    """A refinement's standard deviations (core's names, radians) under PARAMS keys."""
+    out = {"xp_mm": std["xp"], "yp_mm": std["yp"], "cx_mm": std["cx"], "cy_mm": std["cy"],
+           "alpha_rad": std["alpha"], "X0": std["X0"], "Y0": std["Y0"], "Z0": std["Z0"]}
+    for a in _ANGLES:
+        out[f"{a}_deg"] = math.degrees(std[f"{a}_rad"])
+    return out
+
+
+def iop_from_values(v: dict) -> Iop:
+    return Iop(v["xp_mm"], v["yp_mm"], v["cx_mm"], v["cy_mm"], v["alpha_rad"])
+
+
+def eop_from_values(v: dict) -> Eop:
+    return Eop.from_degrees(v["X0"], v["Y0"], v["Z0"], v["omega_deg"], v["phi_deg"], v["kappa_deg"])

@@ -1,0 +1,212 @@
+"""The add-on, headless through the bpy module: registration, properties and the camera
+(both directions), each operator's success, poll and error paths, scene-file round
+trips, and the built extension zip installed and enabled in a fresh Blender session."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+pytestmark = pytest.mark.blender
+
+import dltlab  # noqa: E402
+from dltlab.blender import camera as blender_camera  # noqa: E402
+from dltlab.blender.render import stdout_to_stderr  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = ROOT / "tests" / "data" / "small-discs.json"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def registered():
+    dltlab.register()
+    yield
+    dltlab.unregister()
+
+
+@pytest.fixture
+def scene():
+    with stdout_to_stderr():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy.context.scene
+
+
+def _camera(scene):
+    cam = blender_camera.new_camera(scene)
+    bpy.context.view_layer.objects.active = cam
+    return cam
+
+
+def test_register_adds_one_property_group_per_data_type():
+    assert isinstance(bpy.types.Object.bl_rna.properties["dltlab"], bpy.types.PointerProperty)
+    assert isinstance(bpy.types.Scene.bl_rna.properties["dltlab"], bpy.types.PointerProperty)
+    for op in ("apply_orientation", "read_orientation", "load_scene", "save_scene", "create_targets", "check",
+               "show_overlay"):
+        assert hasattr(bpy.ops.dltlab, op)
+    props = bpy.types.Object.bl_rna.properties["dltlab"].fixed_type.properties
+    assert props["omega"].subtype == "ANGLE" and props["cx_mm"].subtype == "DISTANCE_CAMERA"
+
+
+def test_editing_a_property_updates_the_camera_at_once(scene):
+    cam = _camera(scene)
+    p = cam.dltlab
+    p.width_px, p.height_px, p.pixel_pitch_mm = 1000, 800, 0.01
+    p.cx_mm, p.cy_mm, p.xp_mm, p.yp_mm = 30.0, 31.5, 0.2, -0.1
+    p.omega, p.phi, p.kappa = math.radians(4), math.radians(-3), math.radians(20)
+    p.X0, p.Y0, p.Z0 = 1.0, 2.0, 50.0
+    bpy.context.view_layer.update()
+    assert cam.rotation_mode == "ZYX"
+    np.testing.assert_allclose(tuple(cam.rotation_euler), np.radians([4, -3, 20]), atol=1e-6)
+    assert cam.data.type == "PERSP" and cam.data.lens == pytest.approx(30.0)
+    # cy > cx: Blender wants both aspects >= 1, so the x aspect carries the ratio
+    assert scene.render.pixel_aspect_y == 1.0
+    assert scene.render.pixel_aspect_x == pytest.approx(31.5 / 30.0, rel=1e-6)
+    iop, eop, model = blender_camera.read_camera(cam, scene, 0.01, np.zeros(3))
+    np.testing.assert_allclose(iop.as_array(), [0.2, -0.1, 30.0, 31.5, 0.0], atol=1e-6)
+    np.testing.assert_allclose(eop.centre, [1.0, 2.0, 50.0], atol=1e-5)
+    p.alpha = 0.002                                    # skew: the custom OSL camera takes over
+    assert cam.data.type == "CUSTOM"
+    iop, _, model = blender_camera.read_camera(cam, scene, 0.01, np.zeros(3))
+    assert model == "custom" and iop.alpha == pytest.approx(0.002, rel=1e-5)
+
+
+def test_read_orientation_from_a_camera_placed_by_hand(scene):
+    cam = _camera(scene)
+    cam.dltlab.pixel_pitch_mm = 0.02
+    r = scene.render
+    r.resolution_x, r.resolution_y = 1200, 900
+    cam.data.lens, cam.data.sensor_fit, cam.data.sensor_width = 35.0, "HORIZONTAL", 24.0
+    cam.data.shift_x = 0.01
+    cam.rotation_mode = "XYZ"
+    cam.rotation_euler = (0.2, -0.1, 0.7)
+    cam.location = (3.0, -4.0, 20.0)
+    bpy.context.view_layer.update()
+    assert bpy.ops.dltlab.read_orientation() == {"FINISHED"}
+    p = cam.dltlab
+    assert (p.width_px, p.height_px) == (1200, 900)
+    assert p.cx_mm == pytest.approx(35.0 * 1200 * 0.02 / 24.0, rel=1e-6)
+    assert p.xp_mm == pytest.approx(-0.01 * 1200 * 0.02, rel=1e-5)
+    assert (p.X0, p.Y0, p.Z0) == pytest.approx((3.0, -4.0, 20.0), abs=1e-5)
+    R_hand = np.array(cam.matrix_world)[:3, :3]
+    from dltlab.core import rotation_from_opk
+
+    np.testing.assert_allclose(rotation_from_opk(p.omega, p.phi, p.kappa), R_hand, atol=1e-6)
+    assert bpy.ops.dltlab.apply_orientation() == {"FINISHED"}   # and back, in omega-phi-kappa form
+    assert cam.rotation_mode == "ZYX"
+    np.testing.assert_allclose(np.array(cam.matrix_world)[:3, :3], R_hand, atol=1e-6)
+
+
+def test_camera_operators_poll_needs_an_active_camera(scene):
+    assert not bpy.ops.dltlab.apply_orientation.poll()
+    assert not bpy.ops.dltlab.read_orientation.poll()
+    assert not bpy.ops.dltlab.create_targets.poll()
+    assert not bpy.ops.dltlab.save_scene.poll()
+    assert not bpy.ops.dltlab.check.poll()
+    _camera(scene)
+    assert bpy.ops.dltlab.apply_orientation.poll() and bpy.ops.dltlab.read_orientation.poll()
+    assert not bpy.ops.dltlab.check.poll()        # no targets yet
+    assert not bpy.ops.dltlab.show_overlay.poll()  # no report yet
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "scenes").glob("*.json")) + [SMALL], ids=lambda p: p.name)
+def test_load_then_save_gives_the_same_scene_file(scene, path, tmp_path):
+    assert bpy.ops.dltlab.load_scene(filepath=str(path)) == {"FINISHED"}
+    assert bpy.ops.dltlab.save_scene(filepath=str(tmp_path / "saved.json")) == {"FINISHED"}
+    assert json.loads((tmp_path / "saved.json").read_text()) == json.loads(path.read_text())
+    assert not list(tmp_path.glob(".*"))
+
+
+def test_load_scene_bad_file_is_reported_and_cancelled(scene, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"name": "x"}))
+    with pytest.raises(RuntimeError, match="'camera' is a required property"):
+        bpy.ops.dltlab.load_scene(filepath=str(bad))
+    with pytest.raises(RuntimeError, match="cannot read scene"):
+        bpy.ops.dltlab.load_scene(filepath=str(tmp_path / "missing.json"))
+
+
+def test_save_scene_without_targets_is_reported(scene, tmp_path):
+    _camera(scene)
+    with pytest.raises(RuntimeError, match="no targets"):
+        bpy.ops.dltlab.save_scene(filepath=str(tmp_path / "s.json"))
+    assert not (tmp_path / "s.json").exists()
+
+
+def test_create_targets_then_check(scene, tmp_path):
+    cam = _camera(scene)
+    p = cam.dltlab
+    p.width_px, p.height_px, p.pixel_pitch_mm = 640, 480, 0.04
+    p.cx_mm = p.cy_mm = 24.0
+    p.omega, p.phi, p.kappa = math.radians(5), math.radians(-3), math.radians(15)
+    p.Z0 = 60.0
+    s = scene.dltlab
+    s.target_kind, s.target_size, s.generator = "disc", 1.4, "GRID"
+    s.columns, s.rows, s.levels, s.near, s.far = 6, 4, 3, 50.0, 60.0
+    assert bpy.ops.dltlab.create_targets() == {"FINISHED"}
+    assert len(scene.collection.children["dltlab targets"].objects) == 24
+    s.output_dir = str(tmp_path / "report")
+    assert bpy.ops.dltlab.check() == {"FINISHED"}
+    rep = json.loads(s.report_json)
+    assert rep["pass"], rep["failures"]
+    assert (tmp_path / "report" / "report.json").exists() and bpy.ops.dltlab.show_overlay.poll()
+    assert bpy.ops.dltlab.show_overlay() == {"FINISHED"}     # no window here: the image is loaded
+    assert any(Path(bpy.path.abspath(im.filepath)).name == "overlay.png" for im in bpy.data.images)
+    s.near, s.far = 60.0, 50.0
+    with pytest.raises(RuntimeError, match="farthest level"):
+        bpy.ops.dltlab.create_targets()
+
+
+def test_built_extension_zip_installs_enables_and_runs(tmp_path):
+    """The zip as a user receives it: built by `make addon` (Blender's extension tool,
+    validate included), installed into an empty user repository in a fresh session."""
+    dist = tmp_path / "dist"
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "build_addon.py"), "--out", str(dist)], check=True,
+                   capture_output=True, timeout=900)
+    zips = list(dist.glob("dltlab-*.zip"))
+    assert len(zips) == 1
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    p = subprocess.run([sys.executable, str(ROOT / "tests" / "blender_scripts" / "install_zip.py"), str(zips[0]),
+                        str(SMALL)], capture_output=True, text=True, timeout=900, env=env, cwd=tmp_path)
+    line = next((ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    assert line, (p.stdout[-2000:], p.stderr[-2000:])
+    info = json.loads(line[7:])
+    assert info["enabled"] and info["has_props"]
+    assert str(tmp_path / "user") in info["module_file"] and "/core/" in info["core_file"]
+    assert info["load"] == info["save"] == info["check"] == ["FINISHED"]
+    assert info["round_trip"] and info["pass"] and info["report_written"]
+
+
+def test_create_targets_from_a_scene_file(scene):
+    cam = _camera(scene)
+    d = json.loads(SMALL.read_text())
+    from dltlab import scene_file as scene_mod
+    from dltlab.ui.properties import set_props
+
+    set_props(cam, scene_mod.validate(d, "small"))
+    assert bpy.ops.dltlab.create_targets(filepath=str(SMALL)) == {"FINISHED"}
+    objs = scene.collection.children["dltlab targets"].objects
+    assert sorted(o["dltlab_id"] for o in objs) == [p["id"] for p in d["targets"]["points"]]
+    with pytest.raises(RuntimeError, match="cannot read scene"):
+        bpy.ops.dltlab.create_targets(filepath=str(SMALL.with_name("nope.json")))
+
+
+def test_cancelling_a_check_mid_way_leaves_nothing(scene, tmp_path):
+    """What Esc does in the modal operator: close the check's generator between stages."""
+    from dltlab.blender import scene_io
+    from dltlab.check import loop
+
+    assert bpy.ops.dltlab.load_scene(filepath=str(SMALL)) == {"FINISHED"}
+    sc = scene_io.current_scene(scene)
+    steps = loop.check_steps(sc, scene, scene.camera, tmp_path)
+    assert next(steps) == loop.STAGES[0]
+    assert next(steps) == loop.STAGES[1]
+    next(steps)                                     # the render has been written to staging
+    assert list(tmp_path.glob(".dltlab-partial-*/render.png"))
+    steps.close()
+    assert list(tmp_path.iterdir()) == []

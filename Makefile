@@ -19,7 +19,9 @@ $(STAMP): requirements.txt pyproject.toml
 check: $(STAMP)
 	$(BIN)/dltlab check --out out/check
 
+# The linter first (a few seconds), then every test, Blender renders included.
 test: $(STAMP)
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)

@@ -227,7 +227,7 @@ def validate(data, source="scene"):
         k = int(zero[0])
         raise InputError(f"{source}: targets.points[{k}]: the target sits at the perspective centre")
     try:
-        scene.blender_camera
+        resolve_camera_model(scene.iop, scene.camera_model)
     except InputError as exc:
         raise InputError(f"{source}: {exc}") from None
     return scene

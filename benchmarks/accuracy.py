@@ -53,7 +53,8 @@ def main(argv=None):
         print(f"-- {name}, {engine} {samples}: " + ("PASS" if rep["pass"] else "FAIL " + "; ".join(rep["failures"])))
         p = rep["parameters"]
         for k, r in p.items():
-            print(f"   {k:<10} error {r['error']:+.3e}  sigma {r['sigma']:.3e}  error/sigma {r['error_over_sigma']:+6.2f}")
+            print(f"   {k:<10} error {r['error']:+.3e}  sigma {r['sigma']:.3e}  "
+                  f"error/sigma {r['error_over_sigma']:+6.2f}")
         if name == "closerange-aruco":
             sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
             pp = max(abs(p["xp_mm"]["error"]), abs(p["yp_mm"]["error"])) / sc.pitch_mm

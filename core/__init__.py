@@ -46,14 +46,18 @@ axes (..., N, 3). Functions validate shapes and finiteness at the edge and raise
 ``InputError`` (a ValueError) with a message that quotes what they received.
 """
 
-from .errors import DegenerateError, InputError, ReflectionError
-from .rotation import frame_from_z, opk_from_rotation, rotation_from_opk
-from .params import Eop, Iop, calibration_matrix, iop_from_calibration_matrix
 from .collinearity import (
     ground_to_image,
     image_to_ground_ray,
     intersect_plane,
     project,
+)
+from .decomposition import (
+    Decomposition,
+    decompose,
+    decompose_closed_form,
+    decompose_factorization,
+    decompose_rq,
 )
 from .dlt import (
     DltEstimate,
@@ -63,15 +67,11 @@ from .dlt import (
     estimate_dlt,
     estimate_dlt_batch,
 )
-from .decomposition import (
-    Decomposition,
-    decompose,
-    decompose_closed_form,
-    decompose_factorization,
-    decompose_rq,
-)
-from .resection import Resection, refine
+from .errors import DegenerateError, InputError, ReflectionError
 from .frames import PixelProjection, in_frame, project_to_pixels
+from .params import Eop, Iop, calibration_matrix, iop_from_calibration_matrix
+from .resection import Resection, refine
+from .rotation import frame_from_z, opk_from_rotation, rotation_from_opk
 
 __all__ = [
     "DegenerateError", "InputError", "ReflectionError",

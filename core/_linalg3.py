@@ -6,14 +6,14 @@ import numpy as np
 from .errors import DegenerateError
 
 
-def det3(A):
+def det3(A: np.ndarray) -> np.ndarray:
     """Determinants of stacked 3x3 matrices (...,) by the rule of Sarrus (vectorised)."""
     return (A[..., 0, 0] * (A[..., 1, 1] * A[..., 2, 2] - A[..., 1, 2] * A[..., 2, 1])
             - A[..., 0, 1] * (A[..., 1, 0] * A[..., 2, 2] - A[..., 1, 2] * A[..., 2, 0])
             + A[..., 0, 2] * (A[..., 1, 0] * A[..., 2, 1] - A[..., 1, 1] * A[..., 2, 0]))
 
 
-def inv3(A, det=None):
+def inv3(A: np.ndarray, det: np.ndarray | None = None) -> np.ndarray:
     """Inverse of stacked 3x3 matrices (..., 3, 3) by the adjugate (vectorised)."""
     a, b, c = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
     d, e, f = A[..., 1, 0], A[..., 1, 1], A[..., 1, 2]

@@ -1,11 +1,12 @@
 """Edge validation shared by core's public functions."""
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError
 
 
-def as_points(a, dim, name, min_count=1):
+def as_points(a: ArrayLike, dim: int, name: str, min_count: int = 1) -> np.ndarray:
     """Return ``a`` as a float64 (..., N, dim) array or raise InputError quoting it."""
     arr = np.asarray(a, dtype=float)
     if arr.ndim < 2 or arr.shape[-1] != dim:
@@ -16,7 +17,7 @@ def as_points(a, dim, name, min_count=1):
     return arr
 
 
-def finite(arr, name):
+def finite(arr: np.ndarray, name: str) -> np.ndarray:
     if np.isfinite(np.sum(arr)):  # fast path; the sum overflows only for huge values
         return arr
     bad = ~np.isfinite(arr)

@@ -14,11 +14,13 @@ defined. Figures:
 """
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .dlt import dlt_matrix
+from .resection import Resection
 
 
-def normal_angles_deg(L):
+def normal_angles_deg(L: ArrayLike) -> dict[str, np.ndarray]:
     """Angles (degrees) between the plane normals: dict with '12', '13', '23'."""
     D = dlt_matrix(L)[..., :, :3]
     n = D / np.linalg.norm(D, axis=-1, keepdims=True)
@@ -29,13 +31,13 @@ def normal_angles_deg(L):
     return out
 
 
-def condition_numbers(L):
+def condition_numbers(L: ArrayLike) -> dict[str, np.ndarray]:
     D = dlt_matrix(L)[..., :, :3]
     n = D / np.linalg.norm(D, axis=-1, keepdims=True)
     return {"cond_D": np.linalg.cond(D), "cond_D_unit_rows": np.linalg.cond(n)}
 
 
-def parameter_correlations(resection):
+def parameter_correlations(resection: Resection) -> tuple[tuple[str, ...], np.ndarray, list[tuple[str, str, float]]]:
     """(names, correlation matrix, strongest pairs [(a, b, r)] by |r|, descending)."""
     C = resection.correlation()
     names = resection.free

@@ -17,6 +17,7 @@ raises). Frames and units: ``dltlab.core``.
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import as_points
 from .errors import InputError
@@ -28,13 +29,13 @@ class Projection(NamedTuple):
     in_front: np.ndarray  # (N,) bool
 
 
-def camera_frame_vectors(XYZ, eop: Eop):
+def camera_frame_vectors(XYZ: ArrayLike, eop: Eop) -> np.ndarray:
     """v = R^T (X - X0) for ground points (N, 3): image-frame vectors (N, 3)."""
     XYZ = as_points(XYZ, 3, "ground points")
     return (XYZ - eop.centre) @ eop.R_image_to_ground
 
 
-def project(XYZ, iop: Iop, eop: Eop) -> Projection:
+def project(XYZ: ArrayLike, iop: Iop, eop: Eop) -> Projection:
     """Ground points (N, 3) to image coordinates (N, 2), flagging points behind."""
     v = camera_frame_vectors(XYZ, eop)
     in_front = v[:, 2] < 0
@@ -45,7 +46,7 @@ def project(XYZ, iop: Iop, eop: Eop) -> Projection:
     return Projection(xy, in_front)
 
 
-def ground_to_image(XYZ, iop: Iop, eop: Eop):
+def ground_to_image(XYZ: ArrayLike, iop: Iop, eop: Eop) -> np.ndarray:
     """Ground points (N, 3) to image coordinates (N, 2); raises if any is behind the camera."""
     proj = project(XYZ, iop, eop)
     if not proj.in_front.all():
@@ -54,7 +55,7 @@ def ground_to_image(XYZ, iop: Iop, eop: Eop):
     return proj.xy
 
 
-def image_to_ground_ray(xy, iop: Iop, eop: Eop):
+def image_to_ground_ray(xy: ArrayLike, iop: Iop, eop: Eop) -> tuple[np.ndarray, np.ndarray]:
     """Image points (N, 2) to ground rays: (origin (3,), unit directions (N, 3)).
 
     d = -R K^-1 [x, y, 1]^T, normalised; the sign makes R^T d point down -z (forwards).
@@ -65,7 +66,7 @@ def image_to_ground_ray(xy, iop: Iop, eop: Eop):
     return eop.centre, d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def intersect_plane(xy, iop: Iop, eop: Eop, Z_h):
+def intersect_plane(xy: ArrayLike, iop: Iop, eop: Eop, Z_h: float) -> np.ndarray:
     """Intersect the rays of image points (N, 2) with the ground plane Z = Z_h: (N, 3).
 
     Raises InputError for a ray parallel to the plane or meeting it behind the camera.

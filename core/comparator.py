@@ -22,6 +22,7 @@ is equally representable by the DLT (alpha -> tan alpha, cy -> cy / cos alpha).
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import as_points
 from .errors import InputError
@@ -44,7 +45,7 @@ class ComparatorAffine:
         if not (self.scale_x > 0 and self.scale_y > 0):
             raise InputError(f"comparator scales must be > 0; got {self.scale_x}, {self.scale_y}")
 
-    def matrix(self):
+    def matrix(self) -> np.ndarray:
         """The 2x2 linear part A = S N R, machine = t + A image."""
         c, s = np.cos(self.theta_rad), np.sin(self.theta_rad)
         S = np.diag([self.scale_x, self.scale_y])
@@ -52,23 +53,24 @@ class ComparatorAffine:
         return S @ N @ np.array([[c, -s], [s, c]])
 
     @property
-    def shift(self):
+    def shift(self) -> np.ndarray:
         return np.array([self.shift_x, self.shift_y])
 
 
-def image_to_machine(xy_image, affine: ComparatorAffine):
+def image_to_machine(xy_image: ArrayLike, affine: ComparatorAffine) -> np.ndarray:
     """Ideal image coordinates (N, 2) to machine coordinates (N, 2)."""
     xy = as_points(xy_image, 2, "image coordinates")
     return affine.shift + xy @ affine.matrix().T
 
 
-def machine_to_image(xy_machine, affine: ComparatorAffine):
+def machine_to_image(xy_machine: ArrayLike, affine: ComparatorAffine) -> np.ndarray:
     """Machine coordinates (N, 2) to ideal image coordinates (N, 2)."""
     m = as_points(xy_machine, 2, "machine coordinates")
     return np.linalg.solve(affine.matrix(), (m - affine.shift).T).T
 
 
-def fold_into_dlt(c, xp_image, yp_image, eop: Eop, affine: ComparatorAffine):
+def fold_into_dlt(c: float, xp_image: float, yp_image: float, eop: Eop,
+                  affine: ComparatorAffine) -> tuple[Iop, Eop]:
     """Camera (c, principal point in image coordinates, EOP) seen through a comparator
     affine, as the DLT's IOP (machine units) and EOP (kappa absorbs theta).
 

@@ -53,11 +53,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._validate import finite
 from ._linalg3 import det3, inv3
+from ._validate import finite
 from .dlt import dlt_matrix
 from .errors import InputError, ReflectionError
+from .params import Eop, Iop
 from .rotation import opk_from_rotation
 
 SIGN_RULES = ("origin", "depth", "det")
@@ -72,39 +74,37 @@ class Decomposition:
     K: np.ndarray          # (..., 3, 3) slides' calibration matrix
     R: np.ndarray          # (..., 3, 3) image to ground, det +1
     X0: np.ndarray         # (..., 3) perspective centre, ground units
-    K_raw: np.ndarray = None   # factorization only: the slides' printed K (positive diagonal)
-    R_raw: np.ndarray = None   # factorization only: the slides' printed R (det -1)
+    K_raw: np.ndarray | None = None   # factorization only: the slides' printed K (positive diagonal)
+    R_raw: np.ndarray | None = None   # factorization only: the slides' printed R (det -1)
 
     @property
-    def xp(self):
+    def xp(self) -> np.ndarray:
         return self.K[..., 0, 2]
 
     @property
-    def yp(self):
+    def yp(self) -> np.ndarray:
         return self.K[..., 1, 2]
 
     @property
-    def cx(self):
+    def cx(self) -> np.ndarray:
         return -self.K[..., 0, 0]
 
     @property
-    def cy(self):
+    def cy(self) -> np.ndarray:
         return -self.K[..., 1, 1]
 
     @property
-    def alpha(self):
+    def alpha(self) -> np.ndarray:
         return -self.K[..., 0, 1] / self.cx
 
-    def angles_rad(self):
+    def angles_rad(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(omega, phi, kappa) in radians."""
         return opk_from_rotation(self.R)
 
-    def iop(self):
-        from .params import Iop
+    def iop(self) -> Iop:
         return Iop(float(self.xp), float(self.yp), float(self.cx), float(self.cy), float(self.alpha))
 
-    def eop(self):
-        from .params import Eop
+    def eop(self) -> Eop:
         w, p, k = self.angles_rad()
         return Eop(*(float(v) for v in self.X0), float(w), float(p), float(k))
 
@@ -115,7 +115,7 @@ def _split(L):
     return P, D
 
 
-def perspective_centre(L):
+def perspective_centre(L: ArrayLike) -> np.ndarray:
     """X0 = -D^-1 [L4, L8, L12]^T, (..., 3)."""
     P, D = _split(L)
     return _centre(P, _inv_checked(D))
@@ -133,7 +133,8 @@ def _inv_checked(D):
     return inv3(D, det)
 
 
-def lambda_sign(L, sign_rule=None, XYZ=None, P=None):
+def lambda_sign(L: ArrayLike, sign_rule: str | None = None, XYZ: ArrayLike | None = None,
+                P: np.ndarray | None = None) -> tuple[np.ndarray, str]:
     """sign(lambda) (...,) by the chosen rule (module docstring). Returns (sign, rule)."""
     P, D = _split(L) if P is None else (P, P[..., :, :3])
     if sign_rule is None:
@@ -167,7 +168,7 @@ def _sqrt_checked(v, what):
     return np.sqrt(v)
 
 
-def decompose_closed_form(L, sign_rule=None, XYZ=None) -> Decomposition:
+def decompose_closed_form(L: ArrayLike, sign_rule: str | None = None, XYZ: ArrayLike | None = None) -> Decomposition:
     """Approach 1 of the slides (module docstring). Computed camera-last (every quantity
     an (M,) vector), which is what makes large batches fast; any leading shape works."""
     L = np.asarray(L, dtype=float)
@@ -221,14 +222,15 @@ def _check_proper(method, rule, det):
                               f"{float(np.min(det)):.6f}: no proper rotation fits this DLT{hint}")
 
 
-def naive_cholesky_factor(L):
+def naive_cholesky_factor(L: ArrayLike) -> np.ndarray:
     """The slides' Factorization #1, which is wrong: the lower-triangular Cholesky factor
     G of D D^T (G G^T = D D^T). lambda K is upper triangular, so G is not lambda K."""
     _, D = _split(L)
     return np.linalg.cholesky(D @ np.swapaxes(D, -1, -2))
 
 
-def decompose_factorization(L, sign_rule=None, XYZ=None) -> Decomposition:
+def decompose_factorization(L: ArrayLike, sign_rule: str | None = None,
+                            XYZ: ArrayLike | None = None) -> Decomposition:
     """Approach 2, Factorization #2: lambda K = [CHO((D D^T)^-1)]^-1, sign-corrected.
 
     ``K_raw`` and ``R_raw`` are the slides' uncorrected result (positive diagonal, lambda
@@ -247,7 +249,7 @@ def decompose_factorization(L, sign_rule=None, XYZ=None) -> Decomposition:
                    K_raw=K_raw, R_raw=R_raw)
 
 
-def rq3(A):
+def rq3(A: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """RQ decomposition of stacked 3x3 matrices: A = U Q, U upper triangular, Q orthogonal."""
     Pm = np.eye(3)[::-1]
     Q1, R1 = np.linalg.qr(np.swapaxes(Pm @ A, -1, -2))
@@ -256,7 +258,7 @@ def rq3(A):
     return U, Q
 
 
-def decompose_rq(L, sign_rule=None, XYZ=None) -> Decomposition:
+def decompose_rq(L: ArrayLike, sign_rule: str | None = None, XYZ: ArrayLike | None = None) -> Decomposition:
     """D = lambda K R^T by RQ decomposition, signs fixed to the slides' K convention."""
     P, D = _split(L)
     Dinv = _inv_checked(D)
@@ -277,7 +279,8 @@ _BY_NAME = {"closed_form": decompose_closed_form, "factorization": decompose_fac
 BATCH_CHUNK = 16384  # cameras per chunk when a large batch is split over threads
 
 
-def decompose(L, method="closed_form", sign_rule=None, XYZ=None, threads=None) -> Decomposition:
+def decompose(L: ArrayLike, method: str = "closed_form", sign_rule: str | None = None,
+              XYZ: ArrayLike | None = None, threads: int | None = None) -> Decomposition:
     """Dispatch to one of METHODS. A batch (M, 11) larger than two chunks is decomposed
     in cache-sized chunks on ``threads`` threads (default one per CPU); numpy releases
     the GIL, and the results are the same as in one piece."""

@@ -11,6 +11,7 @@ K (slides "Collinearity Equations -> DLT"):
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import finite
 from .errors import InputError
@@ -36,14 +37,14 @@ class Iop:
             raise InputError(f"principal distances must be > 0; got cx={self.cx}, cy={self.cy}")
 
     @classmethod
-    def simple(cls, xp, yp, c):
+    def simple(cls, xp: float, yp: float, c: float) -> "Iop":
         return cls(xp, yp, c, c, 0.0)
 
     @property
-    def K(self):
+    def K(self) -> np.ndarray:
         return calibration_matrix(self.xp, self.yp, self.cx, self.cy, self.alpha)
 
-    def as_array(self):
+    def as_array(self) -> np.ndarray:
         return np.array([self.xp, self.yp, self.cx, self.cy, self.alpha])
 
 
@@ -63,22 +64,24 @@ class Eop:
             raise InputError(f"EOP must be finite; got {self}")
 
     @classmethod
-    def from_degrees(cls, X0, Y0, Z0, omega_deg, phi_deg, kappa_deg):
+    def from_degrees(cls, X0: float, Y0: float, Z0: float, omega_deg: float, phi_deg: float,
+                     kappa_deg: float) -> "Eop":
         return cls(X0, Y0, Z0, *np.radians([omega_deg, phi_deg, kappa_deg]).tolist())
 
     @property
-    def centre(self):
+    def centre(self) -> np.ndarray:
         return np.array([self.X0, self.Y0, self.Z0])
 
     @property
-    def R_image_to_ground(self):
+    def R_image_to_ground(self) -> np.ndarray:
         return rotation_from_opk(self.omega_rad, self.phi_rad, self.kappa_rad)
 
-    def as_array(self):
+    def as_array(self) -> np.ndarray:
         return np.array([self.X0, self.Y0, self.Z0, self.omega_rad, self.phi_rad, self.kappa_rad])
 
 
-def calibration_matrix(xp, yp, cx, cy, alpha=0.0):
+def calibration_matrix(xp: ArrayLike, yp: ArrayLike, cx: ArrayLike, cy: ArrayLike,
+                       alpha: ArrayLike = 0.0) -> np.ndarray:
     """K of the slides, broadcast over leading axes; returns (..., 3, 3)."""
     xp, yp, cx, cy, alpha = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (xp, yp, cx, cy, alpha)))
     finite(np.stack([xp, yp, cx, cy, alpha]), "IOP")
@@ -92,7 +95,7 @@ def calibration_matrix(xp, yp, cx, cy, alpha=0.0):
     return K
 
 
-def iop_from_calibration_matrix(K):
+def iop_from_calibration_matrix(K: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(xp, yp, cx, cy, alpha) arrays from K (..., 3, 3) in the slides' form (K33 = 1)."""
     K = np.asarray(K, dtype=float)
     cx = -K[..., 0, 0]

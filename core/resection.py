@@ -14,9 +14,11 @@ used as the a-priori sigma instead of sigma0 (useful for exact data, where sigma
 Units: IOP in image units, X0..Z0 in ground units, angles in radians (``std`` likewise).
 """
 
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .collinearity import project
 from .dlt import check_control
@@ -39,13 +41,13 @@ class Resection:
     iterations: int
 
     @property
-    def std(self):
+    def std(self) -> dict[str, float]:
         """{name: standard deviation} for the free parameters; fixed ones are 0."""
         s = dict.fromkeys(PARAM_NAMES, 0.0)
         s.update(zip(self.free, np.sqrt(np.diag(self.cov)).tolist()))
         return s
 
-    def correlation(self):
+    def correlation(self) -> np.ndarray:
         d = np.sqrt(np.diag(self.cov))
         with np.errstate(invalid="ignore", divide="ignore"):
             return self.cov / np.outer(d, d)
@@ -59,7 +61,8 @@ def _unpack(v):
     return Iop(*v[:5]), Eop(*v[5:])
 
 
-def refine(XYZ, xy, iop0: Iop, eop0: Eop, free_iop=IOP_NAMES, sigma_image=None, ids=None) -> Resection:
+def refine(XYZ: ArrayLike, xy: ArrayLike, iop0: Iop, eop0: Eop, free_iop: Collection[str] = IOP_NAMES,
+           sigma_image: float | None = None, ids: Iterable | None = None) -> Resection:
     """Refine EOP and the IOP named in ``free_iop`` from control XYZ (N, 3), xy (N, 2)."""
     XYZ, xy = check_control(XYZ, xy, ids)
     unknown = set(free_iop) - set(IOP_NAMES)

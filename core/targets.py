@@ -10,12 +10,13 @@ bright filled ellipse is its centre.
 """
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import as_points
 from .dlt import dlt_matrix, dlt_project
 
 
-def disc_image_centres(L, centres, normals, radius):
+def disc_image_centres(L: ArrayLike, centres: ArrayLike, normals: ArrayLike, radius: float) -> np.ndarray:
     """Ellipse centres (N, 2) of discs (centres (N, 3), normals (N, 3), radius) under L (11,)."""
     P = dlt_matrix(L)
     C = as_points(centres, 3, "disc centres")
@@ -35,6 +36,6 @@ def disc_image_centres(L, centres, normals, radius):
     return out
 
 
-def eccentricity(L, centres, normals, radius):
+def eccentricity(L: ArrayLike, centres: ArrayLike, normals: ArrayLike, radius: float) -> np.ndarray:
     """Ellipse centre minus the image of the disc centre, (N, 2), in image units."""
     return disc_image_centres(L, centres, normals, radius) - dlt_project(L, centres)

@@ -21,8 +21,8 @@ import sys
 
 import numpy as np
 
-from dltlab.core import Eop, Iop, decompose, dlt_from_orientation, estimate_dlt, ground_to_image
 from dltlab.atomic import write_with
+from dltlab.core import Eop, Iop, decompose, dlt_from_orientation, estimate_dlt, ground_to_image
 from dltlab.core.slides.experiments import seed_points
 
 

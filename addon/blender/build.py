@@ -4,8 +4,8 @@ the targets and the render settings. The command line builds a fresh scene
 
 import bpy
 
-from . import camera, render, targets
 from ..errors import InputError
+from . import camera, render, targets
 
 
 def fresh_scene(sc):

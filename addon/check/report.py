@@ -65,7 +65,7 @@ def timing(total_s, render_s):
 
 def markdown(rep):
     lines = [f"# dltlab check: {rep['scene']}", "",
-             f"**{'PASS' if rep['pass'] else 'FAIL'}**" + ("" if rep["pass"] else ": " + "; ".join(rep["failures"])), "",
+             "**PASS**" if rep["pass"] else f"**FAIL**: {'; '.join(rep['failures'])}", "",
              f"Camera model in Blender: {rep['camera_model']}; engine {rep['render']['engine']}, "
              f"{rep['render']['samples']} samples; observations: {rep['observations']}.", "",
              f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
@@ -79,10 +79,11 @@ def markdown(rep):
         lines.append(f"| {k} | {r['truth']:.9g} | {r['declared']:.9g} | {r['recovered']:.9g} | {r['error']:.3e} | "
                      f"{r['sigma']:.3e} | {r['error_over_sigma']:+.2f} |")
     c = rep["conditioning"]
-    lines += ["", f"DLT: sigma0 {rep['dlt']['sigma0_px']:.4f} px, condition number {rep['dlt']['condition_number']:.4g}; "
+    dlt, refined = rep["dlt"], rep["refinement"]
+    lines += ["", f"DLT: sigma0 {dlt['sigma0_px']:.4f} px, condition number {dlt['condition_number']:.4g}; "
               f"plane-normal angles {c['normal_angles_deg']}; cond(D) {c['cond_D']:.4g}, "
               f"cond(D, unit rows) {c['cond_D_unit_rows']:.4g}.",
-              f"Refinement: sigma0 {rep['refinement']['sigma0_px']:.4f} px, free {', '.join(rep['refinement']['free'])}.",
+              f"Refinement: sigma0 {refined['sigma0_px']:.4f} px, free {', '.join(refined['free'])}.",
               f"Pass rule: every |error| <= {rep['tolerances']['sigma_factor']} sigma and detection RMS <= "
               f"{rep['tolerances']['detection_rms_px']} px.", "",
               f"Time: {rep['timing_s']['total']:.2f} s in all, render call {rep['timing_s']['render']:.2f} s, "

@@ -6,8 +6,13 @@ import bpy
 from bpy.props import PointerProperty
 
 from .check_operator import DLTLAB_OT_check, DLTLAB_OT_show_overlay
-from .operators import (DLTLAB_OT_apply_orientation, DLTLAB_OT_create_targets, DLTLAB_OT_load_scene,
-                        DLTLAB_OT_read_orientation, DLTLAB_OT_save_scene)
+from .operators import (
+    DLTLAB_OT_apply_orientation,
+    DLTLAB_OT_create_targets,
+    DLTLAB_OT_load_scene,
+    DLTLAB_OT_read_orientation,
+    DLTLAB_OT_save_scene,
+)
 from .panels import DLTLAB_PT_check, DLTLAB_PT_exterior, DLTLAB_PT_interior, DLTLAB_PT_main, DLTLAB_PT_targets
 from .properties import DLTLAB_PG_camera, DLTLAB_PG_scene
 

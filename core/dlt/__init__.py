@@ -2,8 +2,18 @@
 (``estimate``) and the same estimate for many cameras at once (``batch``)."""
 
 from .batch import BATCH_CHUNK, estimate_dlt_batch
-from .estimate import (COND_WARN, METHODS, MIN_POINTS, PLANARITY_TOL, DltEstimate, NearDegenerateWarning,
-                       check_control, conditioned_condition_number, estimate_dlt, reprojection_jacobian)
+from .estimate import (
+                       COND_WARN,
+                       METHODS,
+                       MIN_POINTS,
+                       PLANARITY_TOL,
+                       DltEstimate,
+                       NearDegenerateWarning,
+                       check_control,
+                       conditioned_condition_number,
+                       estimate_dlt,
+                       reprojection_jacobian,
+)
 from .model import dlt_from_kr, dlt_from_matrix, dlt_from_orientation, dlt_matrix, dlt_project
 
 __all__ = [

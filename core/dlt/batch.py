@@ -4,16 +4,16 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import as_points, finite
 from ..errors import DegenerateError, InputError
 from .estimate import MIN_POINTS, PLANARITY_TOL
 
-
 BATCH_CHUNK = 8192  # cameras per pass: keeps the working set in cache
 
 
-def estimate_dlt_batch(XYZ, xy, threads=None):
+def estimate_dlt_batch(XYZ: ArrayLike, xy: ArrayLike, threads: int | None = None) -> np.ndarray:
     """Batched "normalized" estimate: XYZ (M, N, 3), xy (M, N, 2) -> L (M, 11).
 
     The same estimator as ``estimate_dlt(method="normalized")``, solved for all cameras

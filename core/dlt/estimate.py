@@ -24,9 +24,11 @@ L12 would be 0. A NearDegenerateWarning (with the condition number) when cond > 
 """
 
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import as_points, finite
 from ..errors import DegenerateError, InputError
@@ -53,15 +55,15 @@ class DltEstimate:
     warnings: list = field(default_factory=list)
 
     @property
-    def P(self):
+    def P(self) -> np.ndarray:
         return dlt_matrix(self.L)
 
     @property
-    def std(self):
+    def std(self) -> np.ndarray:
         return np.sqrt(np.diag(self.cov))
 
 
-def check_control(XYZ, xy, ids=None):
+def check_control(XYZ: ArrayLike, xy: ArrayLike, ids: Iterable | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Validate control points (N, 3) and observations (N, 2); return float arrays.
 
     Raises InputError / DegenerateError naming the problem."""
@@ -152,7 +154,7 @@ def _solve_normalized(XYZ, xy, homogeneous):
     return dlt_from_matrix(np.linalg.solve(T, Pn @ U))
 
 
-def reprojection_jacobian(L, XYZ):
+def reprojection_jacobian(L: ArrayLike, XYZ: ArrayLike) -> np.ndarray:
     """d(x, y)/dL1..L11 at the model's own projections: (2N, 11), rows x1, y1, x2, ..."""
     xy_hat = dlt_project(L, XYZ)
     w = XYZ @ np.asarray(L)[8:11] + 1.0
@@ -160,7 +162,7 @@ def reprojection_jacobian(L, XYZ):
     return A / np.repeat(w, 2)[:, None]
 
 
-def conditioned_condition_number(L, XYZ, xy):
+def conditioned_condition_number(L: ArrayLike, XYZ: np.ndarray, xy: np.ndarray) -> float:
     """cond of the reprojection Jacobian for the DLT expressed in Hartley's conditioned
     frame of these points (similarity-invariant; large for flat or thin control)."""
     U, T = _conditioning(XYZ), _conditioning(xy)
@@ -170,7 +172,8 @@ def conditioned_condition_number(L, XYZ, xy):
     return float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
 
 
-def estimate_dlt(XYZ, xy, method="normalized", ids=None) -> DltEstimate:
+def estimate_dlt(XYZ: ArrayLike, xy: ArrayLike, method: str = "normalized",
+                 ids: Iterable | None = None) -> DltEstimate:
     """Estimate L1..L11 from control points XYZ (N, 3) and image observations xy (N, 2).
 
     ``method`` is one of METHODS (module docstring). Ground and image units are the

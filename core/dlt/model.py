@@ -8,13 +8,14 @@ so  x = (L1 X + L2 Y + L3 Z + L4) / (L9 X + L10 Y + L11 Z + 1)
 """
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._validate import finite
 from ..errors import InputError
 from ..params import Eop, Iop
 
 
-def dlt_matrix(L):
+def dlt_matrix(L: ArrayLike) -> np.ndarray:
     """(..., 11) L1..L11 to the (..., 3, 4) projection matrix with L12 = 1."""
     L = np.asarray(L, dtype=float)
     if L.shape[-1] != 11:
@@ -23,7 +24,7 @@ def dlt_matrix(L):
     return np.concatenate([L, np.ones(L.shape[:-1] + (1,))], axis=-1).reshape(L.shape[:-1] + (3, 4))
 
 
-def dlt_from_matrix(P):
+def dlt_from_matrix(P: ArrayLike) -> np.ndarray:
     """(..., 3, 4) projection matrix (any scale) to L1..L11 (..., 11) with L12 = 1."""
     P = np.asarray(P, dtype=float)
     p34 = P[..., 2, 3]
@@ -34,19 +35,19 @@ def dlt_from_matrix(P):
     return (P / p34[..., None, None]).reshape(P.shape[:-2] + (12,))[..., :11]
 
 
-def dlt_from_kr(K, R_image_to_ground, X0):
+def dlt_from_kr(K: ArrayLike, R_image_to_ground: ArrayLike, X0: ArrayLike) -> np.ndarray:
     """L (..., 11) from K (..., 3, 3), R (..., 3, 3) and X0 (..., 3): P = K R^T [I | -X0]."""
     KRt = np.asarray(K) @ np.swapaxes(np.asarray(R_image_to_ground), -1, -2)
     P = np.concatenate([KRt, -(KRt @ np.asarray(X0)[..., None])], axis=-1)
     return dlt_from_matrix(P)
 
 
-def dlt_from_orientation(iop: Iop, eop: Eop):
+def dlt_from_orientation(iop: Iop, eop: Eop) -> np.ndarray:
     """The slides' CE -> DLT: L1..L11 from IOP and EOP (L12 = 1)."""
     return dlt_from_kr(iop.K, eop.R_image_to_ground, eop.centre)
 
 
-def dlt_project(L, XYZ):
+def dlt_project(L: ArrayLike, XYZ: ArrayLike) -> np.ndarray:
     """Image coordinates (..., N, 2) of ground points (..., N, 3) under L (..., 11).
 
     Raises InputError where the denominator L9 X + L10 Y + L11 Z + 1 is 0."""

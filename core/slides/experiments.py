@@ -27,17 +27,17 @@ EXPERIMENTS = ("exp1", "exp2")
 class TableCheck:
     table: str
     experiment: str
-    printed: np.ndarray    # None where the slides print nothing (our corrected result)
+    printed: np.ndarray | None    # None where the slides print nothing (our corrected result)
     computed: np.ndarray
     decimals: int
     note: str = ""
 
     @property
-    def max_abs_diff(self):
+    def max_abs_diff(self) -> float | None:
         return None if self.printed is None else float(np.abs(self.computed - self.printed).max())
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         if self.printed is None:
             return True
         # half a unit in the last printed digit, plus float round-off of that digit
@@ -45,23 +45,23 @@ class TableCheck:
         return self.max_abs_diff <= tol
 
 
-def seed_camera(experiment):
+def seed_camera(experiment: str) -> tuple[Iop, Eop]:
     """(Iop, Eop) of the seed's experiment 'exp1' or 'exp2' (mm, m, radians)."""
     i = printed.INPUTS[experiment]
     return (Iop(i["xp"], i["yp"], i["cx"], i["cy"], i["alpha"]),
             Eop.from_degrees(i["X0"], i["Y0"], i["Z0"], i["omega_deg"], i["phi_deg"], i["kappa_deg"]))
 
 
-def seed_points():
+def seed_points() -> np.ndarray:
     return np.array(printed.POINTS, dtype=float)
 
 
-def printed_dlt(experiment):
+def printed_dlt(experiment: str) -> np.ndarray:
     """L1..L11 as printed (rounded to 8 decimals)."""
     return np.array(printed.PRINTED["dlt"][experiment], dtype=float).reshape(-1)[:11]
 
 
-def reproduce_tables():
+def reproduce_tables() -> list[TableCheck]:
     """Every printed table of the seed, recomputed: a list of TableCheck."""
     out = []
     X = seed_points()
@@ -69,7 +69,7 @@ def reproduce_tables():
         iop, eop = seed_camera(e)
         xy = ground_to_image(X, iop, eop)
         L_est = estimate_dlt(X, xy, method="l12").L
-        pr = lambda name: np.array(printed.PRINTED[name][e], dtype=float)  # noqa: E731
+        pr = lambda name, e=e: np.array(printed.PRINTED[name][e], dtype=float)  # noqa: E731
         dec = lambda name: printed.PRINTED[name]["decimals"]  # noqa: E731
         out.append(TableCheck("dlt", e, pr("dlt"), dlt_matrix(L_est), dec("dlt"),
                               "least squares (L12 = 1) on the 8 projected object points"))
@@ -101,7 +101,7 @@ def reproduce_tables():
     return out
 
 
-def seed_analysis(sigma_image_mm=0.005):
+def seed_analysis(sigma_image_mm: float = 0.005) -> dict[str, dict]:
     """The final analysis for both experiments: a dict per experiment.
 
     Conditioning of D (plane normals, condition numbers), the correlations and predicted

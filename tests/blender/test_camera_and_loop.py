@@ -6,12 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import random_camera
 
 from dltlab import scene_file as scene_mod
 from dltlab.core import Eop, Iop, project
 from dltlab.core.frames import comparator_to_pixel
-
-from conftest import random_camera
 
 bpy = pytest.importorskip("bpy")
 pytestmark = pytest.mark.blender
@@ -160,9 +159,8 @@ def test_aruco_targets_detected_against_known_truth(tmp_path):
     """A small coded-target field: every marker found by id, centres within 0.05 px.
     (Ids 30..41: in this layout OpenCV 4.11's ArucoDetector never proposes the outer
     contour of marker 21 in the bottom-right cell.)"""
-    from dltlab.check import loop as pipeline
-
     from dltlab import fields
+    from dltlab.check import loop as pipeline
 
     iop, eop = Iop(0.01, -0.02, 6.0, 6.0), Eop.from_degrees(0.0, 0.0, 2.0, 3.0, -2.0, 10.0)
     uv = fields.grid_px(4, 3, (100, 90), (140, 140), (5, 5), np.random.default_rng(2))

@@ -79,7 +79,14 @@ def test_estimate_json_shape(tmp_path):
     ref = out["refined"]
     assert set(ref["std"]) == set(ref["iop"]) | set(ref["eop"])
     assert ref["sigma0"] > 0
-    assert abs(ref["eop"]["omega_deg"] - 3) < 0.1 and abs(ref["iop"]["cx"] - 150) < 2
+    # 1 um of image noise: every parameter within 4 predicted sigmas of the seed's camera,
+    # and the sigmas small (the seed's geometry gives about 0.09 mm for cx at 1 um)
+    truth = {"cx": 150.0, "cy": 140.0, "xp": 0.0, "yp": 0.0, "X0": 1000.0, "Y0": 1000.0, "Z0": 2000.0,
+             "omega_deg": 3.0, "phi_deg": 3.0, "kappa_deg": 3.0}
+    values = {**ref["iop"], **ref["eop"]}
+    for k, t in truth.items():
+        assert abs(values[k] - t) <= 4 * ref["std"][k], (k, values[k], ref["std"][k])
+    assert ref["std"]["cx"] < 0.2 and ref["std"]["omega_deg"] < 0.01
 
 
 def test_estimate_text_runs(tmp_path):

@@ -1,13 +1,11 @@
 import cv2
 import numpy as np
 import pytest
+from conftest import random_camera
 
-from dltlab.core import Eop, Iop, ground_to_image, image_to_ground_ray, intersect_plane, project
-from dltlab.core import frames
+from dltlab.core import Eop, Iop, frames, ground_to_image, image_to_ground_ray, intersect_plane, project
 from dltlab.core.comparator import ComparatorAffine, fold_into_dlt, image_to_machine, machine_to_image
 from dltlab.core.errors import InputError
-
-from conftest import random_camera
 
 
 def test_general_form_equals_the_slides_collinearity_equations(rng):

@@ -1,13 +1,12 @@
 import cv2
 import numpy as np
 import pytest
+from conftest import random_camera
 
 from dltlab.core import Eop, Iop, decompose, dlt_from_orientation
 from dltlab.core.decomposition import METHODS, SIGN_RULES
 from dltlab.core.dlt import dlt_matrix
 from dltlab.core.errors import InputError, ReflectionError
-
-from conftest import random_camera
 
 
 def test_cross_check_with_cv2_decomposeProjectionMatrix(rng):

@@ -2,14 +2,21 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import assert_camera_close, random_camera
 
-from dltlab.core import (Eop, Iop, decompose, dlt_from_orientation, dlt_project, estimate_dlt,
-                         estimate_dlt_batch, ground_to_image)
+from dltlab.core import (
+    Eop,
+    Iop,
+    decompose,
+    dlt_from_orientation,
+    dlt_project,
+    estimate_dlt,
+    estimate_dlt_batch,
+    ground_to_image,
+)
 from dltlab.core.decomposition import METHODS as DEC_METHODS
 from dltlab.core.dlt import METHODS, NearDegenerateWarning, dlt_from_matrix
 from dltlab.core.errors import DegenerateError, InputError
-
-from conftest import assert_camera_close, random_camera
 
 
 def test_dlt_projection_equals_collinearity(rng):
@@ -70,28 +77,48 @@ def test_batch_equals_single_normalized_estimate(rng):
         np.testing.assert_allclose(d.X0[i], di.X0, rtol=1e-12)
 
 
-def test_estimators_differ_on_noisy_data_but_agree_on_exact(rng):
-    iop, eop, X = random_camera(rng)
-    xy = ground_to_image(X, iop, eop)
-    noisy = xy + rng.normal(0, 0.02, xy.shape)
-    Ls = [estimate_dlt(X, noisy, method=m).L for m in METHODS]
-    assert np.abs(Ls[0] - Ls[2]).max() > 1e-12
-    Le = [estimate_dlt(X, xy, method=m).L for m in METHODS]
-    for L in Le[1:]:
-        np.testing.assert_allclose(L, Le[0], rtol=1e-8, atol=1e-12)
+def test_estimators_differ_on_noisy_data_within_their_precision_and_agree_on_exact(rng):
+    """The three estimators minimise different algebraic errors, so on noisy data they
+    give different DLTs; all three are consistent, so the differences stay within a few
+    predicted standard deviations. On exact data they agree to rounding."""
+    for _ in range(20):
+        iop, eop, X = random_camera(rng)
+        xy = ground_to_image(X, iop, eop)
+        noisy = xy + rng.normal(0, 0.02, xy.shape)
+        ests = [estimate_dlt(X, noisy, method=m) for m in METHODS]
+        std = ests[1].std
+        for e in (ests[0], ests[2]):
+            ratio = np.abs(e.L - ests[1].L) / std
+            assert 1e-6 < ratio.max() < 4, (e.method, ratio.max())
+        Le = [estimate_dlt(X, xy, method=m).L for m in METHODS]
+        for L in Le[1:]:
+            np.testing.assert_allclose(L, Le[0], rtol=1e-8, atol=1e-12)
+
+
+def _reproject(L, X):
+    """The slides' DLT equations written out, independently of core's dlt_project."""
+    den = L[8] * X[:, 0] + L[9] * X[:, 1] + L[10] * X[:, 2] + 1.0
+    return np.column_stack([(L[0] * X[:, 0] + L[1] * X[:, 1] + L[2] * X[:, 2] + L[3]) / den,
+                            (L[4] * X[:, 0] + L[5] * X[:, 1] + L[6] * X[:, 2] + L[7]) / den])
 
 
 def test_statistics_residuals_sigma0_covariance(rng):
+    """Residuals and sigma0 against the slides' equations; the covariance against the
+    spread of the estimate over repeated noise (300 trials: the sample std of a std is
+    about 4 %, so 20 % is a wide but failing bound)."""
     iop, eop, X = random_camera(rng)
     X = np.concatenate([X, X + 5.0])  # 24 points
-    iop, eop = iop, eop
     xy = ground_to_image(X, iop, eop)
-    noisy = xy + rng.normal(0, 0.01, xy.shape)
+    sigma = 0.01
+    noisy = xy + rng.normal(0, sigma, xy.shape)
     est = estimate_dlt(X, noisy)
-    np.testing.assert_allclose(est.residuals, noisy - dlt_project(est.L, X), atol=1e-15)
-    assert est.sigma0 == pytest.approx(np.sqrt((est.residuals ** 2).sum() / (2 * len(X) - 11)))
-    assert est.cov.shape == (11, 11) and np.all(np.linalg.eigvalsh(est.cov) > 0)
-    assert est.sigma0 < 0.02
+    res = noisy - _reproject(est.L, X)
+    np.testing.assert_allclose(est.residuals, res, rtol=1e-9, atol=1e-12)
+    assert est.sigma0 == pytest.approx(np.sqrt((res ** 2).sum() / (2 * len(X) - 11)), rel=1e-9)
+    assert 0.5 * sigma < est.sigma0 < 1.5 * sigma
+    Ls = np.array([estimate_dlt(X, xy + rng.normal(0, sigma, xy.shape)).L for _ in range(300)])
+    predicted = np.sqrt(np.diag(est.cov)) * sigma / est.sigma0     # at the true noise level
+    np.testing.assert_allclose(Ls.std(axis=0), predicted, rtol=0.2)
 
 
 # ------------------------------------------------------------------ bad input

@@ -1,11 +1,10 @@
 import numpy as np
 import pytest
+from conftest import random_camera
 
 from dltlab.core import decompose, estimate_dlt, ground_to_image, refine
 from dltlab.core.errors import InputError
 from dltlab.core.resection import PARAM_NAMES
-
-from conftest import random_camera
 
 
 def test_refinement_recovers_exact_camera_from_a_perturbed_start(rng):

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from dltlab.core import decomposition
-from dltlab.core.slides import experiments, printed as seed
+from dltlab.core import decomposition, dlt_from_orientation
+from dltlab.core.slides import experiments
+from dltlab.core.slides import printed as seed
 
 CHECKS = experiments.reproduce_tables()
 
@@ -82,7 +83,15 @@ def test_exp2_is_measurably_weaker_than_exp1():
     a1, a2 = a["exp1"], a["exp2"]
     assert min(a1["normal_angles_deg"].values()) == pytest.approx(90, abs=1e-9)
     assert min(a2["normal_angles_deg"].values()) < 83
-    assert a2["condition"]["cond_D_unit_rows"] > 1.2 > 1.0 + 1e-9 > a1["condition"]["cond_D_unit_rows"] - 1e-9
+    # cond(D) with unit rows, recomputed here from each experiment's exact DLT: 1 for Exp. 1
+    # (orthogonal plane normals), larger for Exp. 2
+    for a, exp in ((a1, "exp1"), (a2, "exp2")):
+        L = dlt_from_orientation(*experiments.seed_camera(exp))
+        D = L[[0, 1, 2, 4, 5, 6, 8, 9, 10]].reshape(3, 3)
+        D = D / np.linalg.norm(D, axis=1, keepdims=True)
+        assert a["condition"]["cond_D_unit_rows"] == pytest.approx(np.linalg.cond(D), rel=1e-9)
+    assert a1["condition"]["cond_D_unit_rows"] == pytest.approx(1.0, abs=1e-12)
+    assert a2["condition"]["cond_D_unit_rows"] > 1.2
     assert a2["condition"]["cond_D"] > a1["condition"]["cond_D"]
     assert a2["rounding_pc_error_norm_m"] > 2 * a1["rounding_pc_error_norm_m"]
     # but image-noise precision is the same: a principal-point shift only translates the image

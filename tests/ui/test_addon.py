@@ -1,12 +1,9 @@
 """The add-on, headless through the bpy module: registration, properties and the camera
 (both directions), each operator's success, poll and error paths, scene-file round
-trips, and the built extension zip installed and enabled in a fresh Blender session."""
+trips. The built extension zip: ``test_extension_zip.py``."""
 
 import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -160,26 +157,6 @@ def test_create_targets_then_check(scene, tmp_path):
     s.near, s.far = 60.0, 50.0
     with pytest.raises(RuntimeError, match="farthest level"):
         bpy.ops.dltlab.create_targets()
-
-
-def test_built_extension_zip_installs_enables_and_runs(tmp_path):
-    """The zip as a user receives it: built by `make addon` (Blender's extension tool,
-    validate included), installed into an empty user repository in a fresh session."""
-    dist = tmp_path / "dist"
-    subprocess.run([sys.executable, str(ROOT / "scripts" / "build_addon.py"), "--out", str(dist)], check=True,
-                   capture_output=True, timeout=900)
-    zips = list(dist.glob("dltlab-*.zip"))
-    assert len(zips) == 1
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
-    p = subprocess.run([sys.executable, str(ROOT / "tests" / "blender_scripts" / "install_zip.py"), str(zips[0]),
-                        str(SMALL)], capture_output=True, text=True, timeout=900, env=env, cwd=tmp_path)
-    line = next((ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")), None)
-    assert line, (p.stdout[-2000:], p.stderr[-2000:])
-    info = json.loads(line[7:])
-    assert info["enabled"] and info["has_props"]
-    assert str(tmp_path / "user") in info["module_file"] and "/core/" in info["core_file"]
-    assert info["load"] == info["save"] == info["check"] == ["FINISHED"]
-    assert info["round_trip"] and info["pass"] and info["report_written"]
 
 
 def test_create_targets_from_a_scene_file(scene):

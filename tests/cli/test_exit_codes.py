@@ -1,0 +1,86 @@
+"""The command's contract as a user meets it: help with no arguments, --version, exit 3
+and one line for a broken environment, and a passing skewed-camera check with nothing
+but our own progress on stderr."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from dltlab import __version__
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = ROOT / "tests" / "data" / "small-discs.json"
+DLTLAB = str(Path(sys.executable).with_name("dltlab"))
+
+
+def run(*args, env=None, timeout=300):
+    return subprocess.run([DLTLAB, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def test_no_arguments_prints_the_commands():
+    p = run()
+    assert p.returncode == 0 and p.stderr == ""
+    for cmd in ("tables", "forward", "estimate", "decompose", "check", "dataset"):
+        assert cmd in p.stdout
+
+
+def test_version():
+    p = run("--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"dltlab {__version__}"
+
+
+def test_negative_numbers_with_exponents_are_values():
+    p = run("decompose", "0.0749973", "0.00413615", "-0.00371907", "-71.69530893", "-0.00366841", "0.06998742",
+            "0.0038604", "-74.03981347", "-2.624e-05", "2.62e-05", "-4.9998e-04", "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["dlt"][8] == -2.624e-05
+
+
+def _shadow(tmp_path, module, text):
+    """A folder that, first on PYTHONPATH, replaces ``module`` with one that fails to import."""
+    d = tmp_path / "shadow"
+    (d / module).mkdir(parents=True)
+    (d / module / "__init__.py").write_text(text)
+    return {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(d), "HOME": str(tmp_path)}
+
+
+def test_missing_module_is_exit_3_with_one_line(tmp_path):
+    env = _shadow(tmp_path, "bpy", "raise ModuleNotFoundError(\"No module named 'bpy'\", name='bpy')\n")
+    p = run("check", "--scene", SMALL, "--noise-free", "--out", tmp_path / "out", env=env)
+    assert p.returncode == 3, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and "'bpy' is missing" in lines[-1] and "Traceback" not in p.stderr
+    assert not (tmp_path / "out" / "report.json").exists()
+
+
+@pytest.mark.blender
+def test_missing_osl_tools_are_exit_3_with_one_line(tmp_path):
+    d = json.loads(SMALL.read_text())
+    d["camera"]["alpha_rad"] = 0.003
+    f = tmp_path / "skew.json"
+    f.write_text(json.dumps(d))
+    env = _shadow(tmp_path, "oslquery", "raise ImportError('oslquery is broken here')\n")
+    p = run("check", "--scene", f, "--noise-free", "--out", tmp_path / "out", env=env)
+    assert p.returncode == 3, (p.stdout, p.stderr[-2000:])
+    last = p.stderr.strip().splitlines()[-1]
+    assert "OSL" in last and "bpy==5.0.1" in last and "Traceback" not in p.stderr
+
+
+@pytest.mark.blender
+def test_passing_skewed_check_prints_no_traceback(tmp_path):
+    """The custom (OSL) camera: Cycles' own shader callback and its engine's destructor
+    used to print two tracebacks on a passing run."""
+    d = json.loads(SMALL.read_text())
+    d["camera"]["alpha_rad"] = 0.003
+    f = tmp_path / "skew.json"
+    f.write_text(json.dumps(d))
+    p = run("check", "--scene", f, "--out", tmp_path / "out", "--json")
+    assert p.returncode == 0, p.stderr[-2000:]
+    rep = json.loads(p.stdout)
+    assert rep["pass"] and rep["camera_model"] == "custom"
+    assert "Traceback" not in p.stderr and "Exception ignored" not in p.stderr, p.stderr
+    ours = [ln for ln in p.stderr.splitlines() if not ln.startswith("[dltlab check]")]
+    assert all("render" in ln and "Saved" in ln for ln in ours), ours   # Blender's one "Saved:" line

@@ -12,6 +12,14 @@ CAMERA_EOP_FIELDS = ("X0", "Y0", "Z0", "omega", "phi", "kappa")
 TARGET_FIELDS = ("target_kind", "target_size", "generator", "columns", "rows", "levels", "near", "far", "seed")
 
 
+def draw_fields(layout, data, names):
+    """One aligned column with a row per property; returns the column."""
+    col = layout.column(align=True)
+    for name in names:
+        col.prop(data, name)
+    return col
+
+
 class _Panel:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
@@ -39,21 +47,14 @@ class DLTLAB_PT_interior(_CameraPanel, bpy.types.Panel):
     bl_label = "Interior orientation"
 
     def draw(self, context):
-        p = context.active_object.dltlab
-        col = self.layout.column(align=True)
-        for name in CAMERA_IOP_FIELDS:
-            col.prop(p, name)
+        draw_fields(self.layout, context.active_object.dltlab, CAMERA_IOP_FIELDS)
 
 
 class DLTLAB_PT_exterior(_CameraPanel, bpy.types.Panel):
     bl_label = "Exterior orientation"
 
     def draw(self, context):
-        p = context.active_object.dltlab
-        col = self.layout.column(align=True)
-        for name in CAMERA_EOP_FIELDS:
-            col.prop(p, name)
-        col.prop(p, "origin")
+        draw_fields(self.layout, context.active_object.dltlab, CAMERA_EOP_FIELDS + ("origin",))
         row = self.layout.row(align=True)
         row.operator("dltlab.apply_orientation")
         row.operator("dltlab.read_orientation")
@@ -65,9 +66,7 @@ class DLTLAB_PT_targets(_Panel, bpy.types.Panel):
 
     def draw(self, context):
         s = context.scene.dltlab
-        col = self.layout.column(align=True)
-        for name in TARGET_FIELDS:
-            col.prop(s, name)
+        col = draw_fields(self.layout, s, TARGET_FIELDS)
         if s.target_kind == "aruco":
             col.prop(s, "dictionary")
         self.layout.operator("dltlab.create_targets")

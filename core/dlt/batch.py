@@ -57,7 +57,7 @@ def _centre_last(pts):
     translated frame is invariant to isotropic scaling of either frame, and the adjugate
     solves below are scale-covariant, so the batch skips Hartley's scaling pass. The
     camera axis goes last so that every elementwise loop runs over cameras, not over the
-    few points of one camera (5x faster here)."""
+    few points of one camera (``benchmarks/core_throughput.py`` times the whole batch)."""
     t = np.ascontiguousarray(pts.transpose(2, 1, 0))
     c = t.mean(axis=1)
     return t - c[:, None, :], c.T

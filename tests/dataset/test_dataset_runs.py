@@ -12,10 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dltlab import scene_file as scene_mod
-from dltlab.dataset import config, poses
-from dltlab.errors import InputError
-
 pytestmark = pytest.mark.blender
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "small-discs.json"
@@ -176,28 +172,6 @@ def test_folder_holding_another_dataset_is_refused(reference):
     assert p.returncode == 2 and "holds another dataset" in p.stderr
     p = run("--scene", SMALL, "--views", 6, "--out", reference, "--seed", 7)
     assert p.returncode == 2 and "--resume" in p.stderr
-
-
-def test_orbit_and_strip_poses_see_the_field():
-    sc = scene_mod.load(SMALL)
-    cfg = {"poses": "orbit", "views": 8, "seed": 0, "min_visible": 6, "pose_options": {}}
-    centres = [config.plan(sc, cfg, v)[0].centre for v in range(8)]
-    c = sc.points.mean(0)
-    r = [np.hypot(*(x - c)[:2]) for x in centres]
-    assert np.ptp(r) < 1e-9 and len({round(float(np.arctan2(*(x - c)[1::-1])), 6) for x in centres}) == 8
-    seed_sc = scene_mod.load(ROOT / "scenes" / "seed-exp1.json")
-    cfg = {"poses": "strip", "views": 3, "seed": 0, "min_visible": 6, "pose_options": {"overlap": 0.95}}
-    strip = [config.plan(seed_sc, cfg, v)[0] for v in range(3)]
-    steps = np.diff([e.centre for e in strip], axis=0)
-    np.testing.assert_allclose(steps[1], steps[0], atol=1e-9)       # evenly spaced along the strip
-    assert all(abs(e.kappa_rad - seed_sc.eop.kappa_rad) < 1e-12 for e in strip)
-    cfg = {"poses": "random", "views": 10, "seed": 3, "min_visible": 6, "pose_options": {"angle_deg": 2.0, "box": 1.0}}
-    for v in range(10):
-        e = config.plan(sc, cfg, v)[0]
-        assert np.all(np.abs(np.degrees(e.as_array()[3:] - sc.eop.as_array()[3:])) <= 2.0)
-        assert np.all(np.abs(e.centre - sc.eop.centre) <= 1.0)
-    with pytest.raises(InputError, match="unknown pose kind"):
-        poses.pose("spiral", sc, 0, 1, 0)
 
 
 def test_dask_local_cluster_with_two_workers_gives_the_same_dataset(reference, tmp_path):

@@ -12,26 +12,10 @@ import pytest
 bpy = pytest.importorskip("bpy")
 pytestmark = pytest.mark.blender
 
-import dltlab  # noqa: E402
 from dltlab.blender import camera as blender_camera  # noqa: E402
-from dltlab.blender.render import stdout_to_stderr  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "small-discs.json"
-
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    dltlab.register()
-    yield
-    dltlab.unregister()
-
-
-@pytest.fixture
-def scene():
-    with stdout_to_stderr():
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy.context.scene
 
 
 def _camera(scene):

@@ -11,10 +11,8 @@ import pytest
 bpy = pytest.importorskip("bpy")
 pytestmark = pytest.mark.blender
 
-import dltlab  # noqa: E402
 from dltlab import ui  # noqa: E402
 from dltlab.blender import camera as blender_camera  # noqa: E402
-from dltlab.blender.render import stdout_to_stderr  # noqa: E402
 from dltlab.ui import panels  # noqa: E402
 
 _UILAYOUT = bpy.types.UILayout.bl_rna.functions
@@ -112,20 +110,6 @@ class LayoutStandIn:
 
     def names(self, kind):
         return [e.name for e in self.items if e.kind == kind]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    dltlab.register()
-    yield
-    dltlab.unregister()
-
-
-@pytest.fixture
-def scene():
-    with stdout_to_stderr():
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-    return bpy.context.scene
 
 
 @pytest.fixture

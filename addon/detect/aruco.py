@@ -11,7 +11,8 @@ target point is found in two further steps:
      and one cell of the black background around it) is aligned to the image with
      ``cv2.findTransformECC`` (homography); the target point is the image of the
      pattern's centre. Where ECC does not converge near the corners, the intersection of
-     the edge-fitted corners' diagonals is used (exact under perspective, but noisier),
+     the edge-fitted corners' diagonals is used (exact under perspective, but it uses only
+     the four outer edges, so a noisy render moves it more),
      and the report's notes say so.
 The accuracy of the whole is measured by ``benchmarks/accuracy.py`` (closerange-aruco).
 An id seen at two places is *duplicated* and dropped.
@@ -35,7 +36,7 @@ ECC_ITERATIONS = 30        # started from the edge-fitted corners ECC converges 
 ECC_EPS = 1e-6
 ECC_MAX_SHIFT = 0.1        # of the marker's diagonal: a centre further from the corners' is refused
 NESTED_CANDIDATE_DIST = 0.25  # of the marker's diagonal: candidates of one id closer than this are one marker
-MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV's default (0.05) drops small markers next to a nested candidate
+MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
 def refine_marker_corners(img, corners, cells):

@@ -115,9 +115,9 @@ def test_native_and_custom_camera_render_the_same_image(tmp_path):
 
 
 def test_end_to_end_small_scene(tmp_path):
-    from dltlab.check import loop as pipeline
+    from dltlab.check import loop
 
-    rep = pipeline.run_check(SMALL, tmp_path, progress=False)
+    rep = loop.run_check(SMALL, tmp_path, progress=False)
     assert rep["pass"], rep["failures"]
     assert rep["camera_model"] == "native"
     assert rep["targets"] == {**rep["targets"], "declared": 24, "detected": 24, "used": 24}
@@ -134,10 +134,10 @@ def test_end_to_end_small_scene(tmp_path):
 
 
 def test_skewed_camera_end_to_end_with_the_osl_camera(tmp_path):
-    from dltlab.check import loop as pipeline
+    from dltlab.check import loop
 
     data = _small_scene(alpha_rad=0.003)
-    rep = pipeline.run_check(None, tmp_path, progress=False, scene_obj=scene_mod.validate(data, "skew"))
+    rep = loop.run_check(None, tmp_path, progress=False, scene_obj=scene_mod.validate(data, "skew"))
     assert rep["camera_model"] == "custom"
     assert rep["pass"], rep["failures"]
     a = rep["parameters"]["alpha_rad"]
@@ -147,9 +147,9 @@ def test_skewed_camera_end_to_end_with_the_osl_camera(tmp_path):
 
 @pytest.mark.parametrize("name", ["seed-exp1.json", "skew-camera.json"])
 def test_noise_free_loop_recovers_every_parameter_exactly(name, tmp_path):
-    from dltlab.check import loop as pipeline
+    from dltlab.check import loop
 
-    rep = pipeline.run_check(ROOT / "scenes" / name, tmp_path, noise_free=True, progress=False)
+    rep = loop.run_check(ROOT / "scenes" / name, tmp_path, noise_free=True, progress=False)
     for k, row in rep["parameters"].items():
         scale = max(1.0, abs(row["truth"]))
         assert abs(row["error"]) <= 1e-9 * scale, (k, row)
@@ -160,7 +160,7 @@ def test_aruco_targets_detected_against_known_truth(tmp_path):
     (Ids 30..41: in this layout OpenCV 4.11's ArucoDetector never proposes the outer
     contour of marker 21 in the bottom-right cell.)"""
     from dltlab import fields
-    from dltlab.check import loop as pipeline
+    from dltlab.check import loop
 
     iop, eop = Iop(0.01, -0.02, 6.0, 6.0), Eop.from_degrees(0.0, 0.0, 2.0, 3.0, -2.0, 10.0)
     uv = fields.grid_px(4, 3, (100, 90), (140, 140), (5, 5), np.random.default_rng(2))
@@ -172,6 +172,6 @@ def test_aruco_targets_detected_against_known_truth(tmp_path):
                        "width_px": 640, "height_px": 480, "pixel_pitch_mm": 0.01},
             "targets": {"kind": "aruco", "size": 0.22, "points": pts},
             "render": {"engine": "CYCLES", "samples": 16, "seed": 0}}
-    rep = pipeline.run_check(None, tmp_path, progress=False, scene_obj=scene_mod.validate(data, "aruco"))
+    rep = loop.run_check(None, tmp_path, progress=False, scene_obj=scene_mod.validate(data, "aruco"))
     assert rep["targets"]["detected"] == 12 and rep["targets"]["missing"] == []
     assert rep["detection_rms_px"] < 0.05

@@ -23,14 +23,20 @@ def grid_px(columns: int, rows: int, first_px, step_px, jitter_px=(0.0, 0.0), rn
     r step_v, each plus a uniform jitter in +-jitter_px (drawn u then v, point by point)."""
     if columns < 1 or rows < 1:
         raise InputError(f"a grid needs at least one column and row; got {columns} x {rows}")
+    return grid_from_axes([first_px[0] + c * step_px[0] for c in range(columns)],
+                          [first_px[1] + r * step_px[1] for r in range(rows)], jitter_px, rng)
+
+
+def grid_from_axes(u_px, v_px, jitter_px=(0.0, 0.0), rng=None) -> np.ndarray:
+    """(len(v) * len(u), 2) positions at every (u, v) of the two axes, row by row, each plus
+    a uniform jitter in +-jitter_px (drawn u then v, point by point)."""
     jitter = any(j > 0 for j in jitter_px)
     if jitter and rng is None:
         raise InputError("a jittered grid needs a random generator")
     out = []
-    for r in range(rows):
-        for c in range(columns):
-            u = first_px[0] + c * step_px[0]
-            v = first_px[1] + r * step_px[1]
+    for v0 in v_px:
+        for u0 in u_px:
+            u, v = u0, v0
             if jitter:
                 u = u + rng.uniform(-jitter_px[0], jitter_px[0])
                 v = v + rng.uniform(-jitter_px[1], jitter_px[1])
@@ -58,8 +64,11 @@ def back_project(uv_px, levels, iop: Iop, eop: Eop, width_px: int, height_px: in
         normal, offset = np.array([0.0, 0.0, 1.0]), levels - origin[2]
     else:
         normal, offset = -eop.R_image_to_ground[:, 2], levels   # the viewing direction
+    # one dot product per ray (not one matrix product): the add-on's generator has always
+    # computed it so, and the same fields come out to the last bit
+    along = np.fromiter((ray @ normal for ray in d), float, len(d))
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = offset / (d @ normal)
+        t = offset / along
     bad = ~(np.isfinite(t) & (t > 0))
     if bad.any():
         raise InputError(f"{int(bad.sum())} ray(s) do not meet their level in front of the camera "

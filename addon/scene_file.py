@@ -18,7 +18,6 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 
 from .core import Eop, Iop
@@ -29,6 +28,7 @@ from .errors import InputError
 ENGINES = ("CYCLES", "BLENDER_WORKBENCH")
 TARGET_KINDS = ("disc", "aruco")
 CAMERA_MODELS = ("auto", "native", "custom")
+CUSTOM_CAMERA_ENGINE = "CYCLES"     # the only engine that runs Blender's custom (OSL) camera
 DEFAULT_DICTIONARY = "DICT_4X4_250"
 # Defaults of the optional blocks (README, "Scene files").
 DEFAULT_APPROX_ANGLE_DEG = 0.5      # approximate orientation: each angle off by this much
@@ -126,7 +126,16 @@ SCHEMA = {
         },
     },
 }
-_VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
+_VALIDATOR = None   # made on first use: importing this module needs no jsonschema
+
+
+def _validator():
+    global _VALIDATOR
+    if _VALIDATOR is None:
+        import jsonschema
+
+        _VALIDATOR = jsonschema.Draft202012Validator(SCHEMA)
+    return _VALIDATOR
 
 
 @dataclass
@@ -180,7 +189,9 @@ def _where(err):
 
 def validate(data, source="scene"):
     """Validate a parsed scene dict; returns a Scene or raises InputError (one line)."""
-    errors = sorted(_VALIDATOR.iter_errors(data), key=lambda e: (list(e.absolute_path), e.message))
+    import jsonschema
+
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (list(e.absolute_path), e.message))
     if errors:
         err = jsonschema.exceptions.best_match(errors)
         raise InputError(f"{source}: {_where(err)}: {err.message}")
@@ -227,9 +238,12 @@ def validate(data, source="scene"):
         k = int(zero[0])
         raise InputError(f"{source}: targets.points[{k}]: the target sits at the perspective centre")
     try:
-        resolve_camera_model(scene.iop, scene.camera_model)
+        model = resolve_camera_model(scene.iop, scene.camera_model)
     except InputError as exc:
         raise InputError(f"{source}: {exc}") from None
+    if model == "custom" and scene.engine != CUSTOM_CAMERA_ENGINE:
+        raise InputError(f"{source}: render.engine: the camera needs Blender's custom OSL camera (alpha != 0 "
+                         f"or model 'custom'), which only {CUSTOM_CAMERA_ENGINE} renders; got {scene.engine}")
     return scene
 
 

@@ -27,7 +27,7 @@ SCENES = ["seed-exp1", "seed-exp2", "closerange-aruco", "skew-camera"]
 def run(name, engine, samples, noise_free=False):
     with tempfile.TemporaryDirectory() as out:
         return loop.run_check(ROOT / "scenes" / f"{name}.json", out, noise_free=noise_free, progress=False,
-                                  engine=engine, samples=samples)
+                              engine=engine, samples=samples)
 
 
 def main(argv=None):
@@ -40,7 +40,7 @@ def main(argv=None):
     for name in SCENES:
         sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
         for engine, samples in configs:
-            if engine != "CYCLES" and sc.needs_custom_camera():
+            if engine != "CYCLES" and sc.blender_camera == "custom":
                 print(f"{name:<18} {engine:<18} {'-':>7}   (alpha != 0 needs the custom OSL camera: Cycles only)")
                 continue
             rep = run(name, engine, samples)

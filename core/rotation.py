@@ -24,7 +24,7 @@ about the (coincident) axis into omega; the returned angles reproduce R exactly.
 switch happens when hypot(r11, r12) < GIMBAL_TOL.
 
 Blender equivalence: an object with rotation_mode 'ZYX' and rotation_euler (omega, phi,
-kappa) has exactly this matrix (``tests/blender/test_camera.py``).
+kappa) has exactly this matrix (``tests/blender/test_camera_and_loop.py``).
 """
 
 import numpy as np

@@ -54,6 +54,9 @@ def main(argv=None):
     ap.add_argument("--max-offset-mm", type=float, default=40.0)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
+    if not a.out.lower().endswith(".png"):
+        print(f"pp_offset_monte_carlo: --out must name a .png file; got {a.out!r}", file=sys.stderr)
+        return 2
     if a.trials < 10 or a.sigma_mm <= 0:
         print("pp_offset_monte_carlo: --trials must be >= 10 and --sigma-mm > 0", file=sys.stderr)
         return 2

@@ -54,6 +54,8 @@ BAD = {
     "unknown engine": (lambda d: d["render"].update(engine="LUXCORE"), "render.engine"),
     "duplicate ids": (lambda d: d["targets"]["points"][1].update(id=1), "duplicate id"),
     "negative samples": (lambda d: d["render"].update(samples=-3), "render.samples"),
+    "skew without Cycles": (lambda d: (d["camera"].update(alpha_rad=0.001),
+                                       d["render"].update(engine="BLENDER_WORKBENCH")), "which only CYCLES renders"),
 }
 
 

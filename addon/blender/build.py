@@ -4,7 +4,6 @@ the targets and the render settings. The command line builds a fresh scene
 
 import bpy
 
-from ..errors import InputError
 from . import camera, render, targets
 
 
@@ -20,8 +19,6 @@ def fresh_scene(sc):
 def apply_scene(sc, scene, cam=None):
     """Put ``sc`` into ``scene``: its camera (``cam``, or a new one made the scene's camera),
     targets and render settings. Returns the camera object."""
-    if sc.blender_camera == "custom" and sc.engine != "CYCLES":
-        raise InputError(f"{sc.name}: alpha != 0 needs the custom OSL camera, which only Cycles renders")
     if cam is None:
         cam = camera.new_camera(scene)
     scene.camera = cam

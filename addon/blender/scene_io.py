@@ -92,5 +92,5 @@ def scene_dict_from_blender(scene):
 
 
 def current_scene(scene):
-    """The current Blender scene as a validated ``scene.Scene``."""
+    """The current Blender scene as a validated ``scene_file.Scene``."""
     return validate(scene_dict_from_blender(scene), f"Blender scene {scene.name!r}")

@@ -19,7 +19,6 @@ from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
 from . import analysis, observe, overlay, report
 
-OUTPUTS = ("render.png", "overlay.png", "report.md", "report.json")
 STAGING_PREFIX = ".dltlab-partial-"
 # The messages check_steps yields, one before each stage: the add-on's progress bar counts them.
 STAGES = ("reading back Blender's camera", "rendering", "detecting targets",
@@ -56,7 +55,7 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
                    f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
     bscene, cam = build.fresh_scene(sc)
-    steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_file=scene_path, t0=t0)
+    steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0)
     while True:
         try:
             msg = next(steps)
@@ -65,7 +64,7 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
         _log(progress, msg)
 
 
-def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_file=None, t0=None):
+def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=None):
     """The loop on a Blender scene that already holds ``sc``'s camera and targets, as a
     generator: it yields a progress message (starting with one of STAGES) before each
     stage and returns the report (StopIteration.value). Closing it early (Esc in the
@@ -97,7 +96,7 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_file=None, t0=
                              f"duplicated {det.duplicated}, ambiguous {det.ambiguous}); "
                              f"the DLT needs {MIN_VISIBLE}")
         a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free)
-        rep = report.build(sc, scene_file, model, det, a, truth_iop, truth_eop, noise_free)
+        rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
         names = ["report.md", "report.json"]
         yield STAGES[4]
         if img is not None:

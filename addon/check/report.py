@@ -39,11 +39,11 @@ def failures(sc, analysis, noise_free):
     return out
 
 
-def build(sc, scene_file, model, det, analysis, truth_iop, truth_eop, noise_free):
+def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free):
     """The report dict, without ``timing_s`` and ``overlay_factor`` (added by the loop)."""
     fails = failures(sc, analysis, noise_free)
     return {
-        "scene": sc.name, "scene_file": str(scene_file) if scene_file else None,
+        "scene": sc.name, "scene_file": str(scene_path) if scene_path else None,
         "pass": not fails, "failures": fails, "camera_model": model,
         "observations": "true projections (noise-free)" if noise_free else "detections",
         "render": {"engine": sc.engine, "samples": sc.samples, "seed": sc.seed},

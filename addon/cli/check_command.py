@@ -10,7 +10,7 @@ def cmd_check(args):
     if args.samples is not None and args.samples < 1:
         raise InputError(f"--samples must be >= 1; got {args.samples}")
     rep = loop.run_check(args.scene, args.out, noise_free=args.noise_free, progress=True,
-                             engine=args.engine, samples=args.samples)
+                         engine=args.engine, samples=args.samples)
     if args.json:
         emit(rep)
     else:

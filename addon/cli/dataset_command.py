@@ -7,13 +7,13 @@ POSE_OPTIONS = ("box", "jitter", "roll_deg", "angle_deg", "overlap", "side_overl
 
 
 def cmd_dataset(args):
-    from .. import dataset
+    from ..dataset.generate import generate
 
     missing = [f"--{k}" for k in ("scene", "views", "out") if getattr(args, k) is None]
     if missing:
         args.parser.error(f"the following arguments are required: {', '.join(missing)}")
     opts = {k: getattr(args, k) for k in POSE_OPTIONS}
-    summary = dataset.generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
+    summary = generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
                                args.resume, args.min_visible, progress=not args.json, scheduler=args.scheduler,
                                **opts)
     if args.json:
@@ -26,9 +26,9 @@ def cmd_dataset(args):
 
 
 def cmd_dataset_verify(args):
-    from .. import dataset
+    from ..dataset.manifest import verify
 
-    ok, problems = dataset.verify(args.dir)
+    ok, problems = verify(args.dir)
     if args.json:
         emit({"ok": ok, "problems": problems})
     else:

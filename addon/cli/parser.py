@@ -3,9 +3,9 @@
 import argparse
 
 from .. import __version__, core
-from ..dataset.poses import KINDS
+from ..dataset.poses import KINDS as POSE_KINDS
 from ..errors import EXIT_BAD_INPUT
-from ..scene_file import ENGINES
+from ..scene_file import ENGINES, MIN_VISIBLE
 from .check_command import cmd_check
 from .core_commands import cmd_decompose, cmd_estimate, cmd_forward, cmd_tables
 from .dataset_command import cmd_dataset, cmd_dataset_verify
@@ -64,14 +64,14 @@ def build_parser():
     ds.add_argument("--scene", help="scene file (required)")
     ds.add_argument("--views", type=int, help="number of views (> 0, required)")
     ds.add_argument("--out", help="dataset folder (empty, or this dataset's for --resume; required)")
-    ds.add_argument("--poses", choices=KINDS, default="random")
+    ds.add_argument("--poses", choices=POSE_KINDS, default="random")
     ds.add_argument("--seed", type=int, default=0)
     ds.add_argument("--workers", type=int, default=1, help="worker processes, each with its own bpy")
     ds.add_argument("--shard", default="0/1", help="I/N: render views v with v %% N == I")
     ds.add_argument("--resume", action="store_true", help="finish a dataset a killed run left")
     ds.add_argument("--scheduler", help="run on Dask distributed: a scheduler address, or 'local' for a "
                                         "LocalCluster of --workers processes")
-    ds.add_argument("--min-visible", type=int, default=6, help="redraw views that see fewer targets")
+    ds.add_argument("--min-visible", type=int, default=MIN_VISIBLE, help="redraw views that see fewer targets")
     ds.add_argument("--box", type=float, help="random: position range per axis (ground units)")
     ds.add_argument("--jitter", type=float, help="random: look-at jitter (ground units)")
     ds.add_argument("--roll-deg", type=float, help="random: roll range (degrees)")
@@ -86,6 +86,8 @@ def build_parser():
     v.add_argument("dir")
     v.set_defaults(func=cmd_dataset_verify)
 
-    for sp in (t, f, e, d, c, ds, v):
+    for sp in (t, f, e, d, c, ds):
         sp.add_argument("--json", action="store_true", help="print one JSON object")
+    # SUPPRESS: verify's own default must not undo `dataset --json verify DIR`
+    v.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object")
     return p

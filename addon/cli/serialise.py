@@ -1,20 +1,17 @@
 """The core commands' JSON (``forward``, ``estimate``, ``decompose``): IOP keys xp, yp,
-cx, cy, alpha in the user's own image units, angles in degrees."""
+cx, cy, alpha in the user's own image units (not ``vocabulary``'s mm: the image units are
+whatever the user's are); the EOP in ``vocabulary``'s keys, angles in degrees."""
 
 import math
 
 import numpy as np
 
 from .. import core
+from ..vocabulary import eop_values as eop_json
 
 
 def iop_json(iop):
     return {"xp": iop.xp, "yp": iop.yp, "cx": iop.cx, "cy": iop.cy, "alpha": iop.alpha}
-
-
-def eop_json(eop):
-    return {"X0": eop.X0, "Y0": eop.Y0, "Z0": eop.Z0, "omega_deg": math.degrees(eop.omega_rad),
-            "phi_deg": math.degrees(eop.phi_rad), "kappa_deg": math.degrees(eop.kappa_rad)}
 
 
 def decomposition_json(d):
@@ -32,6 +29,7 @@ def all_methods(L, XYZ=None, sign_rule=None):
 
 
 def std_json(std):
+    """A refinement's standard deviations under ``iop_json``'s and ``eop_json``'s keys."""
     out = {k: std[k] for k in ("xp", "yp", "cx", "cy", "alpha", "X0", "Y0", "Z0")}
     for a in ("omega", "phi", "kappa"):
         out[f"{a}_deg"] = math.degrees(std[f"{a}_rad"])

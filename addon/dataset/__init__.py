@@ -8,9 +8,6 @@
 * ``exports``    COLMAP text model and OpenCV FileStorage YAML (pure);
 * ``manifest``   exports and manifest once complete, and ``verify``;
 * ``generate``   the run: plan, render what is missing, finish.
+
+Importing the package imports none of them: ``dltlab`` starts without OpenCV or bpy.
 """
-
-from .generate import complete_views, generate
-from .manifest import finish, verify
-
-__all__ = ["complete_views", "generate", "finish", "verify"]

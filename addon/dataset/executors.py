@@ -35,18 +35,25 @@ def run_local(cfg, out, jobs, workers, progress):
                  for k in range(workers)]
         for p in procs:
             p.start()
-        got = 0
-        while got < len(jobs):
-            try:
-                done.get(timeout=POLL_S)
-            except queue_mod.Empty:
-                if all(not p.is_alive() for p in procs):
-                    break
-                continue
-            got += 1
-            bar.update(1)
-        for p in procs:
-            p.join()
+        try:
+            got = 0
+            while got < len(jobs):
+                try:
+                    done.get(timeout=POLL_S)
+                except queue_mod.Empty:
+                    if all(not p.is_alive() for p in procs):
+                        break
+                    continue
+                got += 1
+                bar.update(1)
+        except BaseException:
+            # interrupted (Ctrl-C) or failing: stop the workers, keep the views they finished
+            for p in procs:
+                p.terminate()
+            raise
+        finally:
+            for p in procs:
+                p.join()
     bad = [p.exitcode for p in procs if p.exitcode != 0]
     if bad:
         raise SetupError(f"{len(bad)} worker process(es) died (exit codes {bad}); "

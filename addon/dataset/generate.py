@@ -26,6 +26,7 @@ from pathlib import Path
 
 from ..atomic import is_temporary, write_json
 from ..errors import InputError
+from ..scene_file import MIN_VISIBLE
 from .config import parse_shard, plan, settings
 from .executors import run_dask, run_local
 from .manifest import finish
@@ -37,7 +38,7 @@ def complete_views(out, n):
 
 
 def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
-             min_visible=6, progress=True, scheduler=None, **pose_options):
+             min_visible=MIN_VISIBLE, progress=True, scheduler=None, **pose_options):
     """Render a dataset (or this shard of it). Returns a summary dict."""
     sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options)
     si, sn = parse_shard(shard)

@@ -74,6 +74,10 @@ def verify(out):
             continue
         try:
             t = json.loads(p.read_text())
+            if "alpha" in t.get("iop", {}):
+                problems.append(f"view {v}: ground truth written before the camera keys were renamed "
+                                "(iop.alpha is now iop.alpha_rad); regenerate the dataset")
+                continue
             problems.extend(check_view(t))
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
             problems.append(f"view {v}: unreadable ground truth ({exc})")

@@ -102,8 +102,16 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
 
 
 def centre_from_diagonals(c):
-    """Intersection of the diagonals c0-c2 and c1-c3 of a quadrilateral (4, 2), or None."""
-    return intersect_lines(c[0], c[2] - c[0], c[1], c[3] - c[1])
+    """Intersection of the diagonals c0-c2 and c1-c3 of a quadrilateral (4, 2), or None.
+    (Cramer's rule on the two diagonals, whose lengths are the marker's: a threshold
+    relative to them, unlike ``edges.intersect_lines``' unit directions.)"""
+    p, r = c[0], c[2] - c[0]
+    q, s = c[1], c[3] - c[1]
+    den = r[0] * s[1] - r[1] * s[0]
+    if abs(den) < 1e-12:
+        return None
+    t = ((q[0] - p[0]) * s[1] - (q[1] - p[1]) * s[0]) / den
+    return p + t * r
 
 
 def detect_aruco(img, dictionary, ids_expected):

@@ -170,10 +170,8 @@ def generate_points(p, s):
     iop, eop = iop_eop(p)
     W, H = p.width_px, p.height_px
     if s.generator == "GRID":
-        first = (GRID_MARGIN * (W - 1), GRID_MARGIN * (H - 1))
-        span = 1 - 2 * GRID_MARGIN
-        uv = fields.grid_px(s.columns, s.rows, first, (span * (W - 1) / (s.columns - 1),
-                                                        span * (H - 1) / (s.rows - 1)))
+        uv = fields.grid_from_axes(np.linspace(GRID_MARGIN, 1 - GRID_MARGIN, s.columns) * (W - 1),
+                                   np.linspace(GRID_MARGIN, 1 - GRID_MARGIN, s.rows) * (H - 1))
     else:
         rng = np.random.default_rng(s.seed)
         n = s.columns * s.rows

@@ -10,7 +10,7 @@ from bpy.props import EnumProperty, FloatProperty, FloatVectorProperty, IntPrope
 from ..blender import camera
 from ..core import Eop, Iop
 from ..errors import InputError, SetupError
-from ..scene_file import DEFAULT_DICTIONARY
+from ..scene_file import CUSTOM_CAMERA_ENGINE, DEFAULT_DICTIONARY
 
 _updating = False  # set while the add-on itself writes properties (no feedback loop)
 
@@ -34,7 +34,7 @@ def camera_from_props(obj, scene):
     model = camera.place(obj, scene, iop, eop, p.width_px, p.height_px, p.pixel_pitch_mm,
                          np.array(p.origin, dtype=float))
     if model == "custom":
-        scene.render.engine = "CYCLES"
+        scene.render.engine = CUSTOM_CAMERA_ENGINE
 
 
 def props_from_camera(obj, scene):

@@ -84,3 +84,30 @@ def test_passing_skewed_check_prints_no_traceback(tmp_path):
     assert "Traceback" not in p.stderr and "Exception ignored" not in p.stderr, p.stderr
     ours = [ln for ln in p.stderr.splitlines() if not ln.startswith("[dltlab check]")]
     assert all("render" in ln and "Saved" in ln for ln in ours), ours   # Blender's one "Saved:" line
+
+
+def test_the_command_starts_without_opencv_and_says_so_where_it_needs_it(tmp_path):
+    env = _shadow(tmp_path, "cv2", "raise ModuleNotFoundError(\"No module named 'cv2'\", name='cv2')\n")
+    assert run("--version", env=env).returncode == 0
+    p = run("tables", env=env)
+    assert p.returncode == 0 and "24 of 24 tables match" in p.stdout, p.stderr
+    p = run("check", "--scene", SMALL, "--out", tmp_path / "out", env=env)
+    assert p.returncode == 3 and "'cv2' is missing" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_closed_pipe_is_not_an_error(tmp_path):
+    p = subprocess.run(["bash", "-c", f"'{DLTLAB}' tables 2>'{tmp_path}/err' | head -c 1 >/dev/null; "
+                                      "echo ${PIPESTATUS[0]}"], capture_output=True, text=True, timeout=120)
+    assert p.stdout.strip() == "0" and (tmp_path / "err").read_text() == ""
+
+
+def test_negative_looking_file_names_reach_the_command_unchanged(tmp_path):
+    p = run("estimate", "-1.5")
+    assert p.returncode == 2 and "cannot read -1.5" in p.stderr and "' -1.5'" not in p.stderr
+
+
+def test_json_before_verify_is_kept(tmp_path):
+    p = run("dataset", "--json", "verify", tmp_path)
+    assert p.returncode == 1 and json.loads(p.stdout)["ok"] is False
+    p = run("dataset", "verify", tmp_path, "--json")
+    assert p.returncode == 1 and json.loads(p.stdout)["ok"] is False

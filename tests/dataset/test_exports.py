@@ -80,3 +80,16 @@ def test_skewed_views_are_listed_not_approximated(tmp_path):
     assert text.count("skew has no COLMAP camera model") == 2 and "alpha_rad=0.002" in text
     assert [ln for ln in (tmp_path / "colmap" / "cameras.txt").read_text().splitlines()
             if not ln.startswith("#")] == []
+
+
+def test_verify_names_ground_truth_from_before_the_key_rename(tmp_path):
+    from dltlab.dataset.manifest import verify
+
+    t = _views()[0]
+    t["iop"]["alpha"] = t["iop"].pop("alpha_rad")
+    (tmp_path / "views").mkdir()
+    (tmp_path / "views" / "000000.json").write_text(json.dumps(t))
+    (tmp_path / "manifest.json").write_text(json.dumps({"files": {}, "views": 1}))
+    ok, problems = verify(tmp_path)
+    assert not ok and problems == ["view 0: ground truth written before the camera keys were renamed "
+                                   "(iop.alpha is now iop.alpha_rad); regenerate the dataset"]

@@ -3,8 +3,9 @@
 A camera object with rotation_mode 'ZYX' and rotation_euler (omega, phi, kappa) has
 R = R_omega R_phi R_kappa (image to ground). Ground coordinates enter Blender minus a
 local origin, because Blender keeps transforms in float32: at the seed's 2000 m a float32
-location alone moves the image by about 3e-5 mm (``tests/blender/test_camera.py`` holds
-Blender's projection to a few float32 ulps of the pixel coordinate near the origin).
+coordinate is rounded by up to 2000 x 2^-24 = 1.2e-4 m. Near the origin Blender's own
+projection agrees with core's to a few float32 ulps of the pixel coordinate
+(``tests/blender/test_camera_and_loop.py::test_native_camera_agrees_with_world_to_camera_view``).
 """
 
 import bpy

@@ -20,13 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import boards
 from .core import Eop, Iop
 from .core.dlt import PLANARITY_TOL
 from .core.frames import project_to_pixels
 from .errors import InputError
 
 ENGINES = ("CYCLES", "BLENDER_WORKBENCH")
-TARGET_KINDS = ("disc", "aruco")
+TARGET_KINDS = ("disc", "aruco", "charuco")
 CAMERA_MODELS = ("auto", "native", "custom")
 CUSTOM_CAMERA_ENGINE = "CYCLES"     # the only engine that runs Blender's custom (OSL) camera
 DEFAULT_DICTIONARY = "DICT_4X4_250"
@@ -54,6 +55,19 @@ def resolve_camera_model(iop: Iop, requested: str = "auto") -> str:
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}
 _VEC3 = {"type": "array", "items": _NUM, "minItems": 3, "maxItems": 3}
+BOARD_KEYS = ("squares_x", "squares_y", "square", "marker", "pose")
+_BOARD = {
+    "type": "object", "additionalProperties": False, "required": list(BOARD_KEYS),
+    "description": "a ChArUco board, OpenCV's CharucoBoard (``boards``)",
+    "properties": {
+        "squares_x": {"type": "integer", "minimum": 3, "maximum": 100},
+        "squares_y": {"type": "integer", "minimum": 3, "maximum": 100},
+        "square": _POS, "marker": _POS,
+        "pose": {"type": "object", "additionalProperties": False,
+                 "required": ["X", "Y", "Z", "omega_deg", "phi_deg", "kappa_deg"],
+                 "properties": {k: _NUM for k in ("X", "Y", "Z", "omega_deg", "phi_deg", "kappa_deg")}},
+    },
+}
 
 SCHEMA = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -82,21 +96,34 @@ SCHEMA = {
         },
         "targets": {
             "type": "object",
-            "additionalProperties": False,
-            "required": ["kind", "size", "points"],
-            "properties": {
-                "kind": {"enum": list(TARGET_KINDS)},
-                "size": {**_POS, "description": "disc diameter or marker side, ground units"},
-                "normal": {"oneOf": [{"const": "camera"}, _VEC3],
-                           "description": "'camera' (face the perspective centre) or a ground vector"},
-                "dictionary": {"type": "string", "pattern": "^DICT_"},
-                "points": {
-                    "type": "array", "minItems": 6,
-                    "items": {
-                        "type": "object", "additionalProperties": False,
-                        "required": ["id", "X", "Y", "Z"],
-                        "properties": {"id": {"type": "integer", "minimum": 0},
-                                       "X": _NUM, "Y": _NUM, "Z": _NUM, "normal": _VEC3},
+            "required": ["kind"],
+            "properties": {"kind": {"enum": list(TARGET_KINDS)}},
+            "if": {"properties": {"kind": {"const": "charuco"}}},
+            "then": {
+                "additionalProperties": False,
+                "required": ["kind", "dictionary"],
+                "oneOf": [{"required": ["boards"]}, {"required": list(BOARD_KEYS)}],
+                "properties": {"kind": {"const": "charuco"}, "dictionary": {"type": "string", "pattern": "^DICT_"},
+                               "boards": {"type": "array", "minItems": 1, "items": _BOARD},
+                               **_BOARD["properties"]},
+            },
+            "else": {
+                "additionalProperties": False,
+                "required": ["kind", "size", "points"],
+                "properties": {
+                    "kind": {"enum": ["disc", "aruco"]},
+                    "size": {**_POS, "description": "disc diameter or marker side, ground units"},
+                    "normal": {"oneOf": [{"const": "camera"}, _VEC3],
+                               "description": "'camera' (face the perspective centre) or a ground vector"},
+                    "dictionary": {"type": "string", "pattern": "^DICT_"},
+                    "points": {
+                        "type": "array", "minItems": 6,
+                        "items": {
+                            "type": "object", "additionalProperties": False,
+                            "required": ["id", "X", "Y", "Z"],
+                            "properties": {"id": {"type": "integer", "minimum": 0},
+                                           "X": _NUM, "Y": _NUM, "Z": _NUM, "normal": _VEC3},
+                        },
                     },
                 },
             },
@@ -118,6 +145,7 @@ SCHEMA = {
             "description": "how far the approximate orientation used for disc correspondence is from the declared one",
             "properties": {"angle_deg": {"type": "number", "minimum": 0},
                            "position": {"type": "number", "minimum": 0},
+                           "focal_fraction": {"type": "number", "minimum": 0, "maximum": 0.5},
                            "seed": {"type": "integer", "minimum": 0}},
         },
         "tolerances": {
@@ -162,8 +190,11 @@ class Scene:
     approx_angle_deg: float
     approx_position: float
     approx_seed: int
+    approx_focal_fraction: float
     sigma_factor: float
     detection_rms_px: float
+    boards: list = field(default_factory=list)   # ChArUco boards, laid out (``boards.layout``)
+    planar: bool = False                          # all targets on one plane (a single board)
     raw: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -196,40 +227,57 @@ def validate(data, source="scene"):
         err = jsonschema.exceptions.best_match(errors)
         raise InputError(f"{source}: {_where(err)}: {err.message}")
     cam, tg, rd = data["camera"], data["targets"], data["render"]
-    ids = [p["id"] for p in tg["points"]]
+    board_list = []
+    if tg["kind"] == "charuco":
+        board_list = boards.layout(tg.get("boards") or [{k: tg[k] for k in BOARD_KEYS}])
+        for k, b in enumerate(board_list):
+            if not b["marker"] < b["square"]:
+                raise InputError(f"{source}: targets.boards[{k}]: the marker ({b['marker']}) must be smaller "
+                                 f"than the square ({b['square']})")
+        ids, pts, board_normals = boards.targets(board_list)
+        point_normals = list(board_normals)
+    else:
+        ids = [p["id"] for p in tg["points"]]
+        pts = np.array([[p["X"], p["Y"], p["Z"]] for p in tg["points"]], dtype=float)
+        point_normals = [np.array(p["normal"], float) if "normal" in p else None for p in tg["points"]]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
         raise InputError(f"{source}: targets.points: duplicate id(s) {dup}")
-    pts = np.array([[p["X"], p["Y"], p["Z"]] for p in tg["points"]], dtype=float)
     sv = np.linalg.svd(pts - pts.mean(0), compute_uv=False)
     if sv[1] <= PLANARITY_TOL * sv[0]:
         raise InputError(f"{source}: targets.points: the targets are collinear; the DLT needs a 3-D field")
-    if sv[2] <= PLANARITY_TOL * sv[0]:
+    planar = bool(sv[2] <= PLANARITY_TOL * sv[0])
+    if planar and tg["kind"] != "charuco":
         raise InputError(f"{source}: targets.points: the targets are coplanar; the 11-parameter DLT "
                          "is singular for a planar field")
     normal = tg.get("normal", "camera")
     for where, n in [("targets.normal", normal)] + [(f"targets.points[{k}].normal", p.get("normal"))
-                                                    for k, p in enumerate(tg["points"])]:
+                                                    for k, p in enumerate(tg.get("points", []))]:
         if isinstance(n, list) and not np.linalg.norm(n) > 0:
             raise InputError(f"{source}: {where}: a normal must not be the zero vector")
     iop = Iop(cam["xp_mm"], cam["yp_mm"], cam["cx_mm"], cam["cy_mm"], cam["alpha_rad"])
     eop = Eop.from_degrees(cam["X0"], cam["Y0"], cam["Z0"], cam["omega_deg"], cam["phi_deg"], cam["kappa_deg"])
     if tg["kind"] == "aruco":
         _check_dictionary(tg.get("dictionary", DEFAULT_DICTIONARY), ids, source)
+    elif tg["kind"] == "charuco":
+        last = board_list[-1]
+        _check_dictionary(tg["dictionary"], [last["first_marker_id"] + boards.marker_count(last) - 1], source,
+                          what="the boards' markers")
     origin = np.array(data.get("origin", pts.mean(0).round(0).tolist()), dtype=float)
     ap, tol = data.get("approximate", {}), data.get("tolerances", {})
     scene = Scene(
         name=data["name"], iop=iop, eop=eop, width_px=cam["width_px"], height_px=cam["height_px"],
         pitch_mm=float(cam["pixel_pitch_mm"]), camera_model=cam.get("model", "auto"),
-        target_kind=tg["kind"], target_size=float(tg["size"]),
+        target_kind=tg["kind"], target_size=float(tg["size"] if "size" in tg else board_list[0]["square"]),
         target_normal=normal if normal == "camera" else np.array(normal, float),
         dictionary=tg.get("dictionary", DEFAULT_DICTIONARY), ids=ids, points=pts,
-        point_normals=[np.array(p["normal"], float) if "normal" in p else None for p in tg["points"]],
+        point_normals=point_normals, boards=board_list, planar=planar,
         engine=rd["engine"], samples=rd["samples"], seed=rd["seed"], threads=rd.get("threads", 0),
         origin=origin, approx_angle_deg=float(ap.get("angle_deg", DEFAULT_APPROX_ANGLE_DEG)),
         approx_position=float(ap.get("position", DEFAULT_APPROX_POSITION_FRACTION
                                      * float(np.linalg.norm(eop.centre - pts.mean(0))))),
         approx_seed=int(ap.get("seed", 0)),
+        approx_focal_fraction=float(ap.get("focal_fraction", 0.0)),
         sigma_factor=float(tol.get("sigma_factor", DEFAULT_SIGMA_FACTOR)),
         detection_rms_px=float(tol.get("detection_rms_px", DEFAULT_DETECTION_RMS_PX)), raw=data)
     _check_visibility(scene, source)
@@ -247,14 +295,14 @@ def validate(data, source="scene"):
     return scene
 
 
-def _check_dictionary(name, ids, source):
+def _check_dictionary(name, ids, source, what="targets.points: id"):
     import cv2
 
     if not hasattr(cv2.aruco, name):
         raise InputError(f"{source}: targets.dictionary: unknown ArUco dictionary {name!r}")
     size = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name)).bytesList.shape[0]
     if max(ids) >= size:
-        raise InputError(f"{source}: targets.points: id {max(ids)} is outside {name} (ids 0..{size - 1})")
+        raise InputError(f"{source}: {what} {max(ids)} is outside {name} (ids 0..{size - 1})")
 
 
 def visible(scene: Scene, iop: Iop = None, eop: Eop = None) -> np.ndarray:

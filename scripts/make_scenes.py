@@ -7,6 +7,7 @@ closerange-aruco       a close-range 3-D calibration field: 120 ArUco markers on
                        levels, 1920x1280 px, a native camera with cx != cy
 skew-camera            alpha != 0 and cx != cy (Blender's custom OSL camera), discs on
                        three depth levels
+charuco-pair           two ChArUco boards at +-30 degrees (a 3-D field of chessboard corners)
 """
 
 import argparse
@@ -63,8 +64,39 @@ def skew_camera():
     }
 
 
+def charuco_pair():
+    """Two ChArUco boards (8 x 6 squares of 35 mm, markers of 26 mm) tilted +-30 degrees
+    about their rows, side by side: a 3-D field of 70 chessboard corners."""
+    from dltlab import boards
+    from dltlab.core import opk_from_rotation
+    from dltlab.dataset.poses import look_at
+
+    def board_at(centre, phi_deg):
+        b = {"squares_x": 8, "squares_y": 6, "square": 0.035, "marker": 0.026,
+             "pose": {"X": 0.0, "Y": 0.0, "Z": 0.0, "omega_deg": 180.0, "phi_deg": phi_deg, "kappa_deg": 0.0}}
+        off = boards.to_ground(b, [[8 * 0.035 / 2, 6 * 0.035 / 2]])[0]   # the board's centre at ``centre``
+        b["pose"].update(X=round(float(centre[0] - off[0]), 6), Y=round(float(centre[1] - off[1]), 6),
+                         Z=round(float(centre[2] - off[2]), 6))
+        return b
+
+    C = np.array([0.05, -0.75, 0.75])
+    w, p, k = (round(float(np.degrees(a)), 6) for a in opk_from_rotation(look_at(C, [0, 0, 0], [0, 0, 1])))
+    return {
+        "name": "charuco-pair",
+        "description": "Two ChArUco boards (8 x 6 squares of 35 mm, DICT_4X4_250) at +-30 degrees, seen from "
+                       "1.06 m by a 1600x1200 camera with cx != cy: a 3-D field of 70 corners.",
+        "camera": {"xp_mm": 0.05, "yp_mm": -0.04, "cx_mm": 6.0, "cy_mm": 6.03, "alpha_rad": 0.0,
+                   "X0": float(C[0]), "Y0": float(C[1]), "Z0": float(C[2]), "omega_deg": w, "phi_deg": p,
+                   "kappa_deg": k, "width_px": 1600, "height_px": 1200, "pixel_pitch_mm": 0.0045},
+        "targets": {"kind": "charuco", "dictionary": "DICT_4X4_250",
+                    "boards": [board_at([-0.17, 0.0, 0.0], 30.0), board_at([0.17, 0.0, 0.0], -30.0)]},
+        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
 SCENES = {"seed-exp1": lambda: seed_scene_dict("exp1"), "seed-exp2": lambda: seed_scene_dict("exp2"),
-          "closerange-aruco": closerange_aruco, "skew-camera": skew_camera}
+          "closerange-aruco": closerange_aruco, "skew-camera": skew_camera, "charuco-pair": charuco_pair}
 
 
 def main(argv=None):

@@ -56,6 +56,12 @@ def scene_dict_from_blender(scene):
     if origin is None or np.any(np.float32(origin) != np.float32(cam_origin)):
         origin = cam_origin.tolist()
     col = scene.collection.children.get(COLLECTION)
+    base_targets = base.get("targets", {})
+    if base_targets.get("kind") == "charuco":
+        # boards are not edited in Blender: the loaded file's boards are the scene's
+        if col is None or not any("dltlab_board" in o for o in col.objects):
+            raise InputError(f"the scene has no ChArUco boards (collection {COLLECTION!r})")
+        return _scene_dict(scene, base, cam, origin, dict(base_targets))
     objs = [] if col is None else sorted((o for o in col.objects if "dltlab_id" in o), key=lambda o: o["dltlab_id"])
     if not objs:
         raise InputError(f"the scene has no targets (collection {COLLECTION!r})")
@@ -75,6 +81,10 @@ def scene_dict_from_blender(scene):
                "normal": base.get("targets", {}).get("normal", "camera"), "points": points}
     if s.target_kind == "aruco":
         targets["dictionary"] = s.dictionary
+    return _scene_dict(scene, base, cam, origin, targets)
+
+
+def _scene_dict(scene, base, cam, origin, targets):
     r = scene.render
     engine = r.engine if r.engine in ENGINES else "CYCLES"
     render = {"engine": engine, "samples": int(scene.cycles.samples) if engine == "CYCLES"

@@ -10,6 +10,7 @@ is shown as is, with 'Closest' interpolation so cell edges stay sharp.
 import bpy
 import numpy as np
 
+from .. import boards
 from ..core.rotation import frame_from_z
 
 COLLECTION = "dltlab targets"
@@ -103,11 +104,42 @@ def _marker_image(dictionary, marker_id):
     return img, cells
 
 
+def _board_object(b, dictionary, origin, k):
+    """A ChArUco board as a textured, emissive quad in its pose (``boards``)."""
+    arr, margin = boards.board_image(b, dictionary, boards.RASTER_PX_PER_SQUARE)
+    h, w = arr.shape
+    img = bpy.data.images.new(f"charuco {k}", w, h, alpha=False, float_buffer=True)
+    img.colorspace_settings.name = "Non-Color"
+    rgba = np.ones((h, w, 4), np.float32)
+    rgba[..., :3] = arr[::-1, :, None]  # Blender's pixel rows run bottom to top
+    img.pixels.foreach_set(rgba.ravel())
+    img.pack()
+    x1, y1 = b["squares_x"] * b["square"] + margin, b["squares_y"] * b["square"] + margin
+    corners = [(-margin, -margin), (x1, -margin), (x1, y1), (-margin, y1)]
+    verts = boards.to_ground(b, corners) - origin
+    mesh = bpy.data.meshes.new(f"charuco board {k}")
+    mesh.from_pydata([tuple(v) for v in verts], [], [(0, 1, 2, 3)])
+    uv = mesh.uv_layers.new(name="UVMap")
+    for loop, (x, y) in zip(uv.data, corners):   # image row 0 is the board's top (y = -margin)
+        loop.uv = ((x + margin) / (x1 + margin), 1.0 - (y + margin) / (y1 + margin))
+    mesh.update()
+    mesh.materials.append(_emission_material(f"charuco {k}", img))
+    obj = bpy.data.objects.new(f"charuco board {k}", mesh)
+    obj["dltlab_board"] = k
+    return obj
+
+
 def build(scene, sc, cam_up_ground):
     """Create the scene's targets (local coordinates = ground - sc.origin). Returns objects."""
     col = _collection(scene)
     clear(scene)
     objs = []
+    if sc.target_kind == "charuco":
+        for k, b in enumerate(sc.boards):
+            obj = _board_object(b, sc.dictionary, sc.origin, k)
+            col.objects.link(obj)
+            objs.append(obj)
+        return objs
     if sc.target_kind == "disc":
         mesh, mat = _disc_mesh(), _emission_material("dltlab disc")
         mesh.materials.append(mat)

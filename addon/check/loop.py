@@ -20,6 +20,11 @@ from ..scene_file import MIN_VISIBLE
 from . import analysis, observe, overlay, report
 
 STAGING_PREFIX = ".dltlab-partial-"
+PLANAR_REFUSAL = (
+    "the targets lie on one plane (a single ChArUco board): the 11-parameter DLT needs a 3-D field. A plane fixes "
+    "only a homography (8 parameters): with the interior orientation known it gives the camera's pose by a space "
+    "resection, which dltlab does not have yet; without it, the principal distance and point cannot be separated "
+    "from the pose. Use two or more boards at different angles (or `dltlab dataset`, which renders one board fine)")
 # The messages check_steps yields, one before each stage: the add-on's progress bar counts them.
 STAGES = ("reading back Blender's camera", "rendering", "detecting targets",
           "estimating the DLT, decomposing, refining", "writing the overlay and the report")
@@ -51,6 +56,8 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
         scene_obj = scene_file.load(scene_path) if scene_path else scene_file.validate(
             scene_file.seed_scene_dict("exp1"), "built-in scene seed-exp1")
     sc = with_render_overrides(scene_obj, engine, samples)
+    if sc.planar:
+        raise InputError(f"{sc.name}: {PLANAR_REFUSAL}")
     _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
                    f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
@@ -79,7 +86,7 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
         yield STAGES[0]
         truth_iop, truth_eop, model = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
         t_render = 0.0
-        img = None
+        img, pred = None, None
         if noise_free:
             yield f"{STAGES[1]}: skipped (noise-free: true projections of Blender's camera)"
             det = observe.true_projections(sc, truth_iop, truth_eop)
@@ -89,18 +96,23 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
             t_render = render.render_still(bscene, staging / "render.png")
             yield f"{STAGES[2]} (rendered in {t_render:.2f} s)"
             img = read_image(staging / "render.png")
-            det = observe.detect_targets(sc, img)
-        yield f"{STAGES[3]} ({len(det.ids)} of {len(sc.ids)} detected)"
-        if len(det.ids) < MIN_VISIBLE:
-            raise InputError(f"{sc.name}: only {len(det.ids)} targets detected (missing {det.missing}, "
-                             f"duplicated {det.duplicated}, ambiguous {det.ambiguous}); "
-                             f"the DLT needs {MIN_VISIBLE}")
-        a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free)
-        rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
+            det, pred = observe.detect_targets(sc, img)
+        yield f"{STAGES[3]} ({len(det.ids)} of {len(sc.ids)} matched)"
         names = ["report.md", "report.json"]
+        if len(det.ids) < MIN_VISIBLE:
+            # a valid scene whose targets cannot be matched: a failed check that shows why
+            why = (f"only {len(det.ids)} of {len(sc.ids)} targets matched (the DLT needs {MIN_VISIBLE}): "
+                   f"missing {len(det.missing)}, ambiguous {len(det.ambiguous)}, duplicated "
+                   f"{len(det.duplicated)}, excluded {len(det.excluded)}; see overlay.png")
+            rep = report.build(sc, scene_path, model, det, None, truth_iop, truth_eop, noise_free, why)
+            uv_true = None
+        else:
+            a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free)
+            rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
+            uv_true = a["uv_true"]
         yield STAGES[4]
         if img is not None:
-            rep["overlay_factor"] = overlay.overlay(img, det.ids, det.uv, a["uv_true"], staging / "overlay.png")
+            rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, uv_true, staging / "overlay.png", pred)
             names = ["render.png", "overlay.png"] + names
         rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
         write_text(staging / "report.md", report.markdown(rep))

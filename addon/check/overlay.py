@@ -1,5 +1,13 @@
-"""overlay.png: detections (circles), ids and residual vectors (detected - true,
-magnified by a power of ten) on the render (pure)."""
+"""overlay.png: what the check saw, drawn on the render (pure).
+
+* matched targets: green circles with their ids and, when the check got that far, their
+  residual vectors (detected - true) magnified by a power of ten the image states;
+* where the camera model put every target, with its gate (yellow), when the targets were
+  matched by prediction (discs);
+* excluded targets (orange) with the reason, and missing, ambiguous or duplicated ones
+  (red);
+* every bright component found (grey dots).
+"""
 
 import math
 
@@ -7,31 +15,71 @@ import cv2
 import numpy as np
 
 from ..atomic import write_with
+from ..detect.correspondence import gates
 from ..errors import SetupError
 
 MAX_ARROW_PX = 40.0        # the largest residual is drawn at most this long
 DISPLAY_GAIN = 0.6         # the render is dimmed so the marks stand out
 PX_PER_LINE_WIDTH = 1500   # line widths and fonts grow by 1 per this many pixels of image size
+GREEN, YELLOW, ORANGE, RED, GREY, CYAN = (0, 255, 0), (0, 255, 255), (0, 140, 255), (0, 0, 255), (140, 140, 140), \
+    (255, 255, 0)
 
 
-def overlay(img, ids, uv_detected, uv_true, path, max_arrow_px=MAX_ARROW_PX):
-    """Detections (circles), ids and residual vectors (detected - true, magnified) on the render."""
+def _pt(p):
+    return int(round(p[0])), int(round(p[1]))
+
+
+def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX):
+    """Draw the check's view on ``img`` and write it to ``path``. ``uv_true`` (for det.ids)
+    is None when the check failed before the estimate. Returns the residual magnification
+    (1 without residuals)."""
     disp = np.clip(np.sqrt(np.clip(img, 0, 1)) * 255 * DISPLAY_GAIN, 0, 255).astype(np.uint8)
     rgb = cv2.cvtColor(disp, cv2.COLOR_GRAY2BGR)
     H, W = img.shape
-    res = np.asarray(uv_detected) - np.asarray(uv_true)
-    biggest = float(np.linalg.norm(res, axis=1).max()) if len(res) else 0.0
-    factor = 10 ** math.floor(math.log10(max_arrow_px / biggest)) if biggest > 0 else 1.0
-    scale = max(1, round(max(H, W) / PX_PER_LINE_WIDTH))
-    for pid, d, r in zip(ids, uv_detected, res):
-        p = (int(round(d[0])), int(round(d[1])))
-        cv2.circle(rgb, p, 6 * scale, (0, 255, 0), scale, cv2.LINE_AA)
-        tip = (int(round(d[0] + factor * r[0])), int(round(d[1] + factor * r[1])))
-        cv2.arrowedLine(rgb, p, tip, (0, 0, 255), scale, cv2.LINE_AA, tipLength=0.2)
-        cv2.putText(rgb, str(pid), (p[0] + 8 * scale, p[1] - 8 * scale), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.5 * scale, (255, 255, 0), scale, cv2.LINE_AA)
-    cv2.putText(rgb, f"residual vectors (detected - true) x{factor:g}", (20 * scale, 40 * scale),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.8 * scale, (0, 0, 255), 2 * scale, cv2.LINE_AA)
+    s = max(1, round(max(H, W) / PX_PER_LINE_WIDTH))
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for b in det.blobs:
+        cv2.circle(rgb, _pt(b), 2 * s, GREY, -1, cv2.LINE_AA)
+    index = {pid: k for k, pid in enumerate(ids)}
+    if pred is not None:
+        g = gates(pred)
+        for k, p in enumerate(pred.uv):
+            if np.isfinite(p[0]) and np.isfinite(g[k]):
+                cv2.circle(rgb, _pt(p), max(2, int(round(g[k]))), YELLOW, 1, cv2.LINE_AA)
+    factor = 1.0
+    if uv_true is not None and len(det.ids):
+        res = np.asarray(det.uv) - np.asarray(uv_true)
+        biggest = float(np.linalg.norm(res, axis=1).max())
+        factor = 10 ** math.floor(math.log10(max_arrow_px / biggest)) if biggest > 0 else 1.0
+    for n, (pid, d) in enumerate(zip(det.ids, det.uv)):
+        p = _pt(d)
+        cv2.circle(rgb, p, 6 * s, GREEN, s, cv2.LINE_AA)
+        if uv_true is not None:
+            r = d - np.asarray(uv_true)[n]
+            cv2.arrowedLine(rgb, p, _pt(d + factor * r), RED, s, cv2.LINE_AA, tipLength=0.2)
+        cv2.putText(rgb, str(pid), (p[0] + 8 * s, p[1] - 8 * s), font, 0.5 * s, CYAN, s, cv2.LINE_AA)
+
+    def where(pid):
+        if pred is not None and np.isfinite(pred.uv[index[pid], 0]):
+            return pred.uv[index[pid]]
+        return None
+
+    marks = [(pid, f"{pid}: {why}", ORANGE) for pid, why in det.excluded.items()]
+    marks += [(pid, f"{pid}: {what}", RED) for what, group in (("missing", det.missing),
+                                                               ("ambiguous", det.ambiguous),
+                                                               ("duplicated", det.duplicated)) for pid in group]
+    for pid, text, colour in marks:
+        p = where(pid)
+        if p is None:
+            continue
+        q = _pt(p)
+        cv2.drawMarker(rgb, q, colour, cv2.MARKER_TILTED_CROSS, 12 * s, s, cv2.LINE_AA)
+        cv2.putText(rgb, text[:60], (q[0] + 8 * s, q[1] + 14 * s), font, 0.4 * s, colour, s, cv2.LINE_AA)
+    title = (f"residual vectors (detected - true) x{factor:g}" if uv_true is not None else
+             "no estimate: too few matches")
+    legend = "green matched, yellow gates, orange excluded, red missing/ambiguous/duplicated, grey blobs"
+    cv2.putText(rgb, title, (20 * s, 40 * s), font, 0.8 * s, RED, 2 * s, cv2.LINE_AA)
+    cv2.putText(rgb, legend, (20 * s, 70 * s), font, 0.5 * s, CYAN, s, cv2.LINE_AA)
 
     def write(tmp):
         if not cv2.imwrite(str(tmp), rgb, [cv2.IMWRITE_PNG_COMPRESSION, 1]):  # fast: it is a preview

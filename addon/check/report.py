@@ -39,9 +39,12 @@ def failures(sc, analysis, noise_free):
     return out
 
 
-def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free):
-    """The report dict, without ``timing_s`` and ``overlay_factor`` (added by the loop)."""
-    fails = failures(sc, analysis, noise_free)
+def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free, failed_because=None):
+    """The report dict, without ``timing_s`` and ``overlay_factor`` (added by the loop).
+    ``analysis`` is None when the check failed before it (``failed_because`` says why): the
+    report then holds the targets and the reason, and no parameters."""
+    fails = [failed_because] if analysis is None else failures(sc, analysis, noise_free)
+    analysis = {"parameters": {}} if analysis is None else analysis
     return {
         "scene": sc.name, "scene_file": str(scene_path) if scene_path else None,
         "pass": not fails, "failures": fails, "camera_model": model,
@@ -49,10 +52,11 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
         "render": {"engine": sc.engine, "samples": sc.samples, "seed": sc.seed},
         "targets": {"declared": len(sc.ids), "detected": len(det.ids), "used": len(det.ids),
                     "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous,
+                    "excluded": [{"id": i, "reason": why} for i, why in det.excluded.items()],
                     "notes": det.notes},
         "tolerances": {"sigma_factor": sc.sigma_factor, "detection_rms_px": sc.detection_rms_px},
         "approximate_orientation": {"angle_deg": sc.approx_angle_deg, "position": sc.approx_position,
-                                    "seed": sc.approx_seed},
+                                    "focal_fraction": sc.approx_focal_fraction, "seed": sc.approx_seed},
         "origin": sc.origin.tolist(),
         "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
         **{k: v for k, v in analysis.items() if k != "uv_true"},
@@ -71,10 +75,15 @@ def markdown(rep):
              f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
              f"used {rep['targets']['used']}; missing {rep['targets']['missing']}, duplicated "
              f"{rep['targets']['duplicated']}, ambiguous {rep['targets']['ambiguous']}.", "",
-             f"Detection residuals against the true projection: RMS {rep['detection_rms_px']:.4f} px, "
-             f"max {rep['detection_max_px']:.4f} px (tolerance {rep['tolerances']['detection_rms_px']} px).", "",
-             "| parameter | truth (Blender) | declared | recovered | error | sigma | error/sigma |",
-             "|---|---|---|---|---|---|---|"]
+             "Excluded: " + ("; ".join(f"{e['id']} ({e['reason']})" for e in rep["targets"]["excluded"])
+                             or "none") + ".", ""]
+    if "dlt" not in rep:           # failed before the estimate: nothing more to show
+        lines += [f"Time: {rep['timing_s']['total']:.2f} s in all.", ""]
+        return "\n".join(lines)
+    lines += [f"Detection residuals against the true projection: RMS {rep['detection_rms_px']:.4f} px, "
+              f"max {rep['detection_max_px']:.4f} px (tolerance {rep['tolerances']['detection_rms_px']} px).", "",
+              "| parameter | truth (Blender) | declared | recovered | error | sigma | error/sigma |",
+              "|---|---|---|---|---|---|---|"]
     for k, r in rep["parameters"].items():
         lines.append(f"| {k} | {r['truth']:.9g} | {r['declared']:.9g} | {r['recovered']:.9g} | {r['error']:.3e} | "
                      f"{r['sigma']:.3e} | {r['error_over_sigma']:+.2f} |")

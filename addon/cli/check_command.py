@@ -19,8 +19,11 @@ def cmd_check(args):
         t = rep["targets"]
         print(f"targets declared {t['declared']}, detected {t['detected']}, used {t['used']}; "
               f"missing {t['missing']}, duplicated {t['duplicated']}, ambiguous {t['ambiguous']}")
-        print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
-        print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
+        for e in t["excluded"]:
+            print(f"  excluded {e['id']}: {e['reason']}")
+        if "detection_rms_px" in rep:
+            print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
+            print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
         for k, r in rep["parameters"].items():
             print(f"  {k:<10} {r['truth']:16.8f} {r['recovered']:16.8f} {r['error']:+11.3e} "
                   f"{r['sigma']:10.3e} {r['error_over_sigma']:+8.2f}")

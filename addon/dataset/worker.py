@@ -35,11 +35,12 @@ def render_views(cfg, out, jobs, threads, on_done=None):
         build.move_camera(cam, eop, sc)
         png = write_with(view_path(out, view, ".png"), lambda tmp: render.render_still(bscene, tmp))
         iop_b, eop_b, _ = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
-        det = detect_targets(replace(sc, eop=eop), read_image(png))
+        det, _ = detect_targets(replace(sc, eop=eop), read_image(png))
         write_json(view_path(out, view, ".det.json"),
                    {"view": view, "detections": [{"id": int(i), "u": float(u), "v": float(v)}
                                                  for i, (u, v) in zip(det.ids, det.uv)],
-                    "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous},
+                    "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous,
+                    "excluded": [{"id": i, "reason": why} for i, why in det.excluded.items()]},
                    **JSON_FORMAT)
         truth = view_truth(sc, view, redraws, iop_b, eop_b, camera.describe(cam, bscene))
         write_json(view_path(out, view, ".json"), truth, **JSON_FORMAT)    # last: the view is complete

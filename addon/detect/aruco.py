@@ -15,7 +15,11 @@ target point is found in two further steps:
      the four outer edges, so a noisy render moves it more),
      and the report's notes say so.
 The accuracy of the whole is measured by ``benchmarks/accuracy.py`` (closerange-aruco).
-An id seen at two places is *duplicated* and dropped.
+An id seen at two places is *duplicated* and dropped. A marker whose edge profiles another
+marker's square reaches, or whose quiet zone the frame edge cuts, is excluded and
+reported; a neighbour that reaches only the rest of the refinement window (the ECC
+template: the square, the quiet zone and one cell of background) is masked out of the
+alignment, since inside the window it biases the centre by tenths of a pixel.
 """
 
 import cv2
@@ -37,6 +41,66 @@ ECC_EPS = 1e-6
 ECC_MAX_SHIFT = 0.1        # of the marker's diagonal: a centre further from the corners' is refused
 NESTED_CANDIDATE_DIST = 0.25  # of the marker's diagonal: candidates of one id closer than this are one marker
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
+
+
+QUIET_ZONE_CELLS = 1             # the white cells around a marker's border (``blender.targets``)
+WINDOW_EXTRA_CELLS = 2 * QUIET_ZONE_CELLS + 2   # the ECC window: the quiet zone and one black cell on each side
+MASK_MARGIN_PX = 2.0             # a masked neighbour's blur reaches this far beyond its edge
+BLUR_CELLS = 0.2                 # ... and a neighbour's square this far (in cells, both sides together)
+
+
+def convex_overlap(P, Q) -> bool:
+    """Whether two convex polygons (K, 2) overlap (separating-axis test)."""
+    for poly in (P, Q):
+        for k in range(len(poly)):
+            e = poly[(k + 1) % len(poly)] - poly[k]
+            n = np.array([-e[1], e[0]])
+            a, b = P @ n, Q @ n
+            if a.max() < b.min() or b.max() < a.min():
+                return False
+    return True
+
+
+def grown(corners, cells, extra_cells):
+    """The marker's black square (4, 2) grown about its centre by ``extra_cells`` cells in
+    all (half on each side)."""
+    c = corners.mean(axis=0)
+    return c + (corners - c) * (cells + extra_cells) / cells
+
+
+def neighbours(quads, cells, shape):
+    """For each marker: (why it is excluded, or None; the neighbours to mask in its ECC
+    window). A neighbour's black square that reaches this marker's edge profiles (its
+    white quiet zone looks like this marker's own there), or a frame edge that cuts its
+    quiet zone, excludes it: its corners would be biased. A neighbour, quiet zone included, that
+    reaches only the window's outer ring is masked out of the alignment."""
+    H, W = shape
+    zones = {j: grown(q, cells, 2 * QUIET_ZONE_CELLS) for j, q in quads.items()}
+    out = {}
+    for i, q in quads.items():
+        win = grown(q, cells, WINDOW_EXTRA_CELLS)
+        z = zones[i]    # the window's outer ring is black background, as the frame's outside reads
+        if z.min() < 0 or z[:, 0].max() > W - 1 or z[:, 1].max() > H - 1:
+            out[i] = ("its quiet zone is cut by the frame edge", [])
+            continue
+        edge_zone = grown(q, cells, 2 * EDGE_REACH_CELLS)
+        hit = [j for j in quads if j != i and convex_overlap(edge_zone, grown(quads[j], cells, BLUR_CELLS))]
+        if hit:
+            out[i] = (f"marker {hit[0]} overlaps its edges", [])
+            continue
+        out[i] = (None, [zones[j] for j in quads if j != i and convex_overlap(win, zones[j])])
+    return out
+
+
+def neighbour_mask(shape, zones):
+    """An image mask (uint8, 255 valid) with the zones (each (4, 2)) and a blur margin off."""
+    mask = np.full(shape, 255, np.uint8)
+    for z in zones:
+        c = z.mean(axis=0)
+        d = z - c
+        z = c + d * (1 + MASK_MARGIN_PX / np.linalg.norm(d, axis=1, keepdims=True))
+        cv2.fillConvexPoly(mask, np.round(z).astype(np.int32), 0)
+    return mask
 
 
 def refine_marker_corners(img, corners, cells):
@@ -72,10 +136,11 @@ def refine_marker_corners(img, corners, cells):
     return np.array(out)
 
 
-def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
+def marker_centre_ecc(img, dictionary, marker_id, corners, cells, mask=None):
     """The marker's centre from aligning its whole ideal pattern (every cell edge, not
     only the outer four) to the image: cv2.findTransformECC with a homography, started
-    from ``corners`` (4, 2). Returns (2,) px or None if it does not converge nearby."""
+    from ``corners`` (4, 2); image pixels where ``mask`` is 0 are left out. Returns (2,) px
+    or None if it does not converge nearby."""
     k = TEMPLATE_CELL_PX
     pattern = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * k, borderBits=1)
     T = np.pad(pattern, k, constant_values=255).astype(np.float32) / 255.0
@@ -90,7 +155,7 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells):
     try:
         _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
                                     (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, ECC_ITERATIONS, ECC_EPS),
-                                    None, 1)
+                                    mask, 1)
     except cv2.error:
         return None
     c = H.astype(np.float64) @ np.array([(n - 1) / 2, (n - 1) / 2, 1.0])
@@ -150,21 +215,33 @@ def detect_aruco(img, dictionary, ids_expected):
     det.duplicated = sorted(dups)
     uv = {}
     cells = d.markerSize + 2
-    fallback = []
+    around = neighbours(chosen, cells, img.shape)
+    det.excluded = {i: why for i, (why, _) in around.items() if why is not None}
+    fallback, masked = [], []
     for i, raw in chosen.items():
+        why, zones = around[i]
+        if why is not None:
+            continue
         edges = refine_marker_corners(img, raw, cells)
         start = raw if edges is None else edges
-        centre = marker_centre_ecc(img, d, i, start, cells)
+        mask = neighbour_mask(img.shape, zones) if zones else None
+        if zones:
+            masked.append(i)
+        centre = marker_centre_ecc(img, d, i, start, cells, mask)
         if centre is None:
             centre = centre_from_diagonals(start)
             fallback.append(i)
         if centre is not None:
             uv[i] = centre
+    if masked:
+        det.notes.append(f"markers {masked}: neighbours masked out of the pattern alignment")
     if fallback:
         det.notes.append(f"markers {fallback}: pattern alignment did not converge, "
                          "centre from the edge-fitted corners' diagonals")
     order = [i for i in ids_expected if int(i) in uv]
     det.ids = order
     det.uv = np.array([uv[int(i)] for i in order], dtype=float).reshape(-1, 2)
-    det.missing = [i for i in ids_expected if int(i) not in uv and int(i) not in det.duplicated]
+    det.missing = [i for i in ids_expected if int(i) not in uv and int(i) not in det.duplicated
+                   and int(i) not in det.excluded]
+    det.blobs = np.array([q.mean(axis=0) for q in chosen.values()]).reshape(-1, 2)
     return det

@@ -14,6 +14,9 @@ class Detections:
     ambiguous: list = field(default_factory=list)    # two detections where one target should be
     unmatched_blobs: int = 0
     notes: list = field(default_factory=list)
+    excluded: dict = field(default_factory=dict)     # id: why it is not used (seen, but its centre would be biased)
+    blobs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # every candidate found, px
+    raw_uv: dict = field(default_factory=dict)       # id: the detector's own position (ChArUco: OpenCV's corner)
 
     @classmethod
     def empty(cls):

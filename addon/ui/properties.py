@@ -111,7 +111,9 @@ class DLTLAB_PG_camera(bpy.types.PropertyGroup):
 
 class DLTLAB_PG_scene(bpy.types.PropertyGroup):
     target_kind: EnumProperty(name="Kind", items=[("disc", "Discs", "Emissive discs"),
-                                                  ("aruco", "ArUco", "Coded ArUco markers")], default="disc")
+                                                  ("aruco", "ArUco", "Coded ArUco markers"),
+                                                  ("charuco", "ChArUco", "ChArUco boards (from a scene file)")],
+                              default="disc")
     target_size: FloatProperty(name="Size", description="Disc diameter or marker side (ground units)",
                                default=0.05, min=1e-6, subtype="DISTANCE")
     dictionary: StringProperty(name="Dictionary", default=DEFAULT_DICTIONARY)

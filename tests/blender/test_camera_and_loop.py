@@ -105,7 +105,7 @@ def test_native_and_custom_camera_render_the_same_image(tmp_path):
         assert got == model
         render.render_still(bscene, tmp_path / f"{model}.png")
         img = read_image(tmp_path / f"{model}.png")
-        results[model] = (img, detect_targets(sc, img), iop, eop)
+        results[model] = (img, detect_targets(sc, img)[0], iop, eop)
     (img_n, det_n, iop_n, _), (img_c, det_c, iop_c, _) = results["native"], results["custom"]
     np.testing.assert_allclose(iop_c.as_array(), iop_n.as_array(), rtol=1e-6, atol=1e-7)
     assert det_n.ids == det_c.ids and len(det_n.ids) == 24

@@ -1,92 +1,117 @@
-"""dltlab.detect.discs: two-pass matching, the second from re-predicted positions."""
+"""dltlab.detect.discs: detect_discs(img, ids, model) is the image's bright components
+matched to the targets through the model (``correspondence``, whose rules have their own
+tests); here: what it returns, and that the image's threshold and frame edge reach it."""
 
-import cv2
 import numpy as np
-from detect_synthetic import apply_h, disc_image
+from detect_plan import (
+    PlanModel,
+    assert_partition,
+    jittered_grid,
+    matched_errors,
+    plan_homography,
+    render,
+    rough_transform,
+    target_ids,
+)
+from detect_synthetic import add_disc, finish
 
-from dltlab.detect import detect_discs
-from dltlab.detect.discs import MIN_MATCHES_FOR_SECOND_PASS
+from dltlab.detect import Detections, detect_discs
+from dltlab.detect.blobs import THRESHOLD, find_components
+from dltlab.detect.correspondence import Prediction, correspond
 
-SHAPE = (240, 240)
-
-
-def _scene(rng):
-    """A 5 x 5 grid of targets on a plane (40 mm apart) seen through a homography with
-    mild perspective; the first-pass predictions come from a perturbed homography (errors
-    of a few px). One target (``k``) has a stray small disc 12 px away, on the side its
-    first-pass prediction errs to, so that both are in the first (0.4 x spacing) gate but
-    the stray is outside the second pass's 10 px gate."""
-    g = np.arange(5) * 40.0
-    plane = np.array([(x, y) for y in g for x in g])
-    src = np.array([[0, 0], [160, 0], [160, 160], [0, 160]], np.float64)
-    dst = src + 40 + rng.uniform(-6, 6, (4, 2))
-    H_true = cv2.getPerspectiveTransform(src.astype(np.float32), dst.astype(np.float32)).astype(float)
-    H_guess = cv2.getPerspectiveTransform(src.astype(np.float32),
-                                          (dst + rng.uniform(-3, 3, (4, 2))).astype(np.float32)).astype(float)
-    truth = apply_h(H_true, plane)
-    first = apply_h(H_guess, plane)
-    err = np.linalg.norm(first - truth, axis=1)
-    k = int(np.argmax(err))                  # the target whose first prediction is furthest off
-    u = (first[k] - truth[k]) / err[k]
-    stray = truth[k] + 12.0 * u
-    discs = [(x, y, 4.0) for x, y in truth] + [(*stray, 2.5)]
-    img = disc_image(SHAPE, discs, blur=0.5)
-    ids = [f"D{i:02d}" for i in range(len(plane))]
-    return img, ids, plane, truth, first, k
+SHAPE = (300, 400)
+R = 4.0
 
 
-def _dlt_refine(plane, ids, calls):
-    """The re-prediction a caller would pass: a plane-to-image homography fitted to the
-    first matches (the planar form of the DLT), applied to every target."""
-    where = {i: p for i, p in zip(ids, plane)}
-
-    def refine(det):
-        calls.append(det)
-        src = np.array([where[i] for i in det.ids], np.float64)
-        H, _ = cv2.findHomography(src, det.uv, 0)
-        return apply_h(H, plane)
-    return refine
+def _scene(rng, shift=(1.0, 1.5)):
+    """A jittered grid of r = 4 px discs and the rough model of it (the first prediction
+    off by 1-1.5 spacings: the coarse alignment is needed)."""
+    truth, spacing = jittered_grid(rng, SHAPE, n_range=(30, 80), margin=30, min_spacing=30)
+    ids = target_ids(len(truth))
+    A = rough_transform(rng, (SHAPE[1] / 2, SHAPE[0] / 2), spacing, shift=shift)
+    model = PlanModel.rough(truth, ids, R, plan_homography(rng, SHAPE), A)
+    return truth, ids, model
 
 
-def test_the_second_pass_resolves_what_the_first_cannot():
+def test_detect_discs_returns_the_detections_and_the_last_prediction():
     rng = np.random.default_rng(31)
-    for _ in range(4):
-        img, ids, plane, truth, first, k = _scene(rng)
-        calls = []
-        det = detect_discs(img, ids, first, refine=_dlt_refine(plane, ids, calls))
-        assert len(calls) == 1
-        first_det = calls[0]
-        assert ids[k] in first_det.ambiguous          # the stray shares k's first gate
-        assert len(first_det.ids) >= MIN_MATCHES_FOR_SECOND_PASS
-        assert "second pass: re-predicted from the first matches' DLT" in det.notes
-        assert f"{len(truth) + 1} bright components" in det.notes
+    for _ in range(3):
+        truth, ids, model = _scene(rng)
+        img = render(SHAPE, [(x, y, R) for x, y in truth])
+        det, pred = detect_discs(img, ids, model)
+        assert isinstance(det, Detections) and isinstance(pred, Prediction)
         assert det.ids == ids
-        assert det.missing == det.ambiguous == det.duplicated == []
-        assert det.unmatched_blobs == 1              # the stray
-        # the sampling of a box-filtered r = 4 px disc: <= 0.004 px measured (test_blobs)
-        np.testing.assert_array_less(np.linalg.norm(det.uv - truth, axis=1), 0.01)
+        assert det.missing == det.ambiguous == det.duplicated == [] and det.excluded == {}
+        # the sampling of a box-filtered r = 4 px disc: <= 0.008 px measured (test_blobs)
+        np.testing.assert_array_less(matched_errors(det, ids, truth), 0.01)
+        assert det.notes[0] == f"{len(truth)} bright components (0 at the frame edge)"
+        assert any(n.startswith("coarse 2-D alignment") for n in det.notes)
+        assert det.notes[-1] == f"matched by {pred.source}"
+        assert det.blobs.shape == (len(truth), 2)
+        # the last Prediction is the model's last refit, from every match
+        assert pred.source == f"the homography of {len(ids)} matches"
+        assert model.calls[0] == 0 and model.calls[-1] == len(ids)
+        np.testing.assert_array_less(np.linalg.norm(pred.uv - truth, axis=1), 0.01)
+        assert (pred.err_px < 0.6).all()
+        assert_partition(det, ids)
 
 
-def test_without_a_second_pass_the_ambiguity_stays():
-    rng = np.random.default_rng(31)
-    img, ids, plane, truth, first, k = _scene(rng)
-    det = detect_discs(img, ids, first)
-    assert det.ambiguous == [ids[k]]
-    assert not any(n.startswith("second pass") for n in det.notes)
-    # refine answering None keeps the first pass
-    det = detect_discs(img, ids, first, refine=lambda d: None)
-    assert det.ambiguous == [ids[k]]
-    assert not any(n.startswith("second pass") for n in det.notes)
-
-
-def test_no_second_pass_from_fewer_than_six_matches():
+def test_detect_discs_is_correspond_on_the_images_components():
     rng = np.random.default_rng(32)
-    img, ids, plane, truth, first, k = _scene(rng)
-    few = list(range(MIN_MATCHES_FOR_SECOND_PASS - 1))
-    img = disc_image(SHAPE, [(*truth[m], 4.0) for m in few], blur=0.5)
-    calls = []
-    det = detect_discs(img, ids, first, refine=_dlt_refine(plane, ids, calls))
-    assert calls == []
-    assert det.ids == [ids[m] for m in few]
-    assert det.missing == [i for m, i in enumerate(ids) if m not in few]
-    assert not any(n.startswith("second pass") for n in det.notes)
+    truth, ids, model = _scene(rng)
+    img = render(SHAPE, [(x, y, R) for x, y in truth[1:]])       # one target without a disc
+    det, pred = detect_discs(img, ids, model)
+    ref, ref_pred = correspond(find_components(img), ids, model, img.shape)
+    assert det.ids == ref.ids and det.missing == ref.missing == [ids[0]]
+    np.testing.assert_array_equal(det.uv, ref.uv)
+    np.testing.assert_array_equal(pred.uv, ref_pred.uv)
+    assert det.notes == ref.notes and det.excluded == ref.excluded
+
+
+def test_the_threshold_reaches_the_components():
+    """A dim disc (0.2 of white, below the default threshold of 0.25) is no component at
+    the default threshold, so its target is missing; at 0.1 it is found and matched."""
+    rng = np.random.default_rng(33)
+    assert THRESHOLD == 0.25
+    truth, ids, model = _scene(rng)
+    k = len(truth) // 2
+    img = np.zeros(SHAPE)
+    for m, (x, y) in enumerate(truth):
+        add_disc(img, x, y, R, value=0.2 if m == k else 1.0)
+    img = finish(img, 0.5)
+    det, _ = detect_discs(img, ids, model)
+    assert det.missing == [ids[k]] and ids[k] not in det.ids
+    det, _ = detect_discs(img, ids, model, threshold=0.1)
+    assert det.ids == ids
+    np.testing.assert_array_less(matched_errors(det, ids, truth), 0.01)
+
+
+def test_a_disc_cut_by_the_frame_edge_is_reported_never_used():
+    rng = np.random.default_rng(34)
+    truth, ids, model = _scene(rng)
+    cut = np.array([[1.0, SHAPE[0] / 2]])                         # centre 1.5 px inside the frame
+    truth = np.vstack([truth, cut])
+    ids = target_ids(len(truth))
+    model = PlanModel.rough(truth, ids, R, plan_homography(rng, SHAPE),
+                            rough_transform(rng, (SHAPE[1] / 2, SHAPE[0] / 2), 30.0))
+    img = render(SHAPE, [(x, y, R) for x, y in truth])
+    det, pred = detect_discs(img, ids, model)
+    assert det.notes[0] == f"{len(truth)} bright components (1 at the frame edge)"
+    assert det.blobs.shape == (len(truth), 2)                    # the cut one is listed ...
+    assert ids[-1] not in det.ids                                # ... never matched
+    assert det.excluded == {ids[-1]: "cut by the frame edge"}
+    assert det.ids == ids[:-1]
+    np.testing.assert_array_less(matched_errors(det, ids, truth), 0.01)
+    assert_partition(det, ids)
+
+
+def test_too_few_discs_return_without_a_refit():
+    rng = np.random.default_rng(35)
+    truth, ids, model = _scene(rng, shift=(0.05, 0.1))
+    img = render(SHAPE, [(x, y, R) for x, y in truth[:2]])
+    det, pred = detect_discs(img, ids, model)
+    assert len(det.ids) < model.min_matches
+    assert model.calls == [0]
+    assert any("too few to refit" in n for n in det.notes), det.notes
+    det, _ = detect_discs(np.zeros(SHAPE, np.float32), ids, model)  # a black image
+    assert det.ids == [] and det.notes[0] == "0 bright components (0 at the frame edge)"

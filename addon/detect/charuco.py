@@ -1,0 +1,147 @@
+"""ChArUco boards: corner ids from OpenCV, each corner refined by pattern alignment (pure).
+
+``cv2.aruco.CharucoDetector`` finds a board's markers and interpolates its inner
+chessboard corners, with ids; those corners are OpenCV's. Each corner is then refined
+the way the markers are: a patch of the ideal board around it (CORNER_PATCH_SQUARES on
+each side, markers' parts included, so there is texture to align) is aligned to the image
+with ``cv2.findTransformECC`` (homography), started from the board-to-image homography of
+all of the board's OpenCV corners; the corner is the image of the patch's corner. The
+template is the board's own raster (``boards.RASTER_PX_PER_SQUARE``): aligned against a
+raster of another resolution, the rounding of the marker cells biased the corners by
+0.03-0.06 px on synthetic images.
+``benchmarks/charuco_accuracy.py`` measures OpenCV's corners and the refined ones
+against the true projection. Where the alignment does not converge near OpenCV's corner,
+the corner is left out and listed, never used at OpenCV's position; so is a corner off
+the homography of its board's other refined corners by more than CONSISTENCY_SIGMAS robust
+sigmas and CONSISTENCY_FLOOR_PX (a board is a plane; without lens distortion its image is
+a homography).
+"""
+
+import cv2
+import numpy as np
+
+from .. import boards
+from .aruco import MIN_MARKER_DISTANCE_RATE
+from .detections import Detections
+
+CORNER_PATCH_SQUARES = 0.75  # the patch reaches 3/4 of a square around the corner (measured: see the benchmark)
+ECC_ITERATIONS = 40
+ECC_EPS = 1e-6
+MAX_SHIFT_SQUARES = 0.1      # a refined corner further than this from OpenCV's is refused
+CONSISTENCY_SIGMAS = 5.0     # a refined corner off its board's homography by more robust sigmas than this ...
+CONSISTENCY_FLOOR_PX = 0.1   # ... and by more than this is refused
+
+
+def _detector(cvb):
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+    params.minMarkerDistanceRate = MIN_MARKER_DISTANCE_RATE
+    return cv2.aruco.CharucoDetector(cvb, cv2.aruco.CharucoParameters(), params)
+
+
+def opencv_corners(img8, board, dictionary):
+    """(ids (K,) local to the board, corners (K, 2) px) as CharucoDetector returns them."""
+    corners, ids, _, _ = _detector(boards.cv_board(board, dictionary)).detectBoard(img8)
+    if ids is None or len(ids) == 0:
+        return np.zeros(0, int), np.zeros((0, 2))
+    return ids.ravel().astype(int), corners.reshape(-1, 2).astype(np.float64)
+
+
+class BoardTemplate:
+    """The board's own raster (``boards.RASTER_PX_PER_SQUARE``): the alignment is against
+    the pixels that were printed (or rendered), so their rounding of the marker cells is no
+    bias."""
+
+    def __init__(self, board, dictionary, k=None):
+        self.k = boards.RASTER_PX_PER_SQUARE if k is None else k
+        self.image, self.margin = boards.board_image(board, dictionary, self.k)
+        self.scale = self.k / board["square"]        # template px per board unit
+
+    def refine(self, img, corner_xy_board, H_board):
+        """A corner (board coordinates (2,)) refined by ECC of the patch around it;
+        ``H_board`` maps board coordinates to pixels. Returns (2,) px or None."""
+        half = int(round(CORNER_PATCH_SQUARES * self.k))
+        cx, cy = (np.asarray(corner_xy_board) + self.margin) * self.scale   # pixel-edge coordinates
+        x0, y0 = int(round(cx)) - half, int(round(cy)) - half
+        T = self.image[y0:y0 + 2 * half, x0:x0 + 2 * half]
+        if y0 < 0 or x0 < 0 or T.shape != (2 * half, 2 * half):
+            return None
+        # template pixel (j, i), centre at integers as OpenCV has it -> board units
+        A = np.array([[1 / self.scale, 0, (x0 + 0.5) / self.scale - self.margin],
+                      [0, 1 / self.scale, (y0 + 0.5) / self.scale - self.margin], [0, 0, 1]])
+        H0 = H_board @ A
+        H0 = (H0 / H0[2, 2]).astype(np.float32)
+        try:
+            _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
+                                        (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, ECC_ITERATIONS, ECC_EPS),
+                                        None, 1)
+        except cv2.error:
+            return None
+        c = H.astype(np.float64) @ np.array([cx - x0 - 0.5, cy - y0 - 0.5, 1.0])
+        return c[:2] / c[2]
+
+
+def _px_per_square(H, q, square):
+    """The image length of one square at board point q (2,) under the homography H."""
+    def f(p):
+        h = H @ np.array([p[0], p[1], 1.0])
+        return h[:2] / h[2]
+    c = f(q)
+    return 0.5 * (np.linalg.norm(f(q + [square, 0]) - c) + np.linalg.norm(f(q + [0, square]) - c))
+
+
+def _inconsistent(corners):
+    """Ids whose refined corner is off the board's homography fitted to all its refined
+    corners (a board is a plane: without lens distortion its image is a homography)."""
+    if len(corners) < 8:
+        return []
+    gids = list(corners)
+    q = np.array([corners[g][0] for g in gids])
+    r = np.array([corners[g][1] for g in gids])
+    H, _ = cv2.findHomography(q, r, cv2.LMEDS)
+    if H is None:
+        return []
+    h = np.column_stack([q, np.ones(len(q))]) @ H.T
+    d = np.linalg.norm(h[:, :2] / h[:, 2:] - r, axis=1)
+    limit = max(CONSISTENCY_SIGMAS * 1.4826 * np.median(d), CONSISTENCY_FLOOR_PX)
+    return [g for g, e in zip(gids, d) if e > limit]
+
+
+def detect_charuco(img, laid_out_boards, dictionary, ids_expected) -> Detections:
+    """Every board's inner corners: ids as the scene numbers them (``boards.layout``),
+    pixels refined by pattern alignment. OpenCV's own corners are in ``det.raw_uv``
+    (id: px), for measuring them."""
+    img8 = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    det = Detections.empty()
+    uv, raw, refused = {}, {}, []
+    for b in laid_out_boards:
+        local, pts = opencv_corners(img8, b, dictionary)
+        if len(local) < 4:
+            continue
+        board_xy = boards.corners_board(b)[local]
+        H, _ = cv2.findHomography(board_xy, pts, 0)
+        if H is None:
+            continue
+        scales = [_px_per_square(H, q, b["square"]) for q in board_xy]
+        template = BoardTemplate(b, dictionary)
+        mine = {}
+        for lid, p, q, sq in zip(local, pts, board_xy, scales):
+            gid = b["first_corner_id"] + int(lid)
+            raw[gid] = p
+            r = template.refine(img, q, H)
+            if r is None or not np.all(np.isfinite(r)) or np.linalg.norm(r - p) > MAX_SHIFT_SQUARES * sq:
+                refused.append((gid, "pattern alignment did not converge near OpenCV's corner"))
+                continue
+            mine[gid] = (q, r)
+        for gid in _inconsistent(mine):
+            refused.append((gid, "disagrees with the homography of its board's other corners"))
+            del mine[gid]
+        uv.update({g: r for g, (_, r) in mine.items()})
+    det.ids = [i for i in ids_expected if i in uv]
+    det.uv = np.array([uv[i] for i in det.ids], dtype=float).reshape(-1, 2)
+    det.excluded = dict(refused)
+    det.missing = [i for i in ids_expected if i not in uv and i not in det.excluded]
+    det.blobs = np.array(list(raw.values())).reshape(-1, 2)
+    det.raw_uv = raw
+    det.notes.append(f"OpenCV found {len(raw)} corners on {len(laid_out_boards)} board(s)")
+    return det

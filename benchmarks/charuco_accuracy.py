@@ -1,0 +1,91 @@
+"""ChArUco corners against the true projection: OpenCV's own, OpenCV's cornerSubPix on
+them, and dltlab's pattern alignment (``detect.charuco``), side by side, at 16 and 64
+Cycles samples, on the shipped two-board scene and on random board poses.
+
+For each it prints the RMS and the median of |detected - true| and the mean residual
+vector (the bias), in px. OpenCV 4.11's CharucoDetector returns its corners about half a
+pixel off in both axes (its pixel-centre convention differs from the render's, with the
+first pixel's centre at 0); the bias column shows it.
+
+    python benchmarks/charuco_accuracy.py [--samples 16 64] [--random 2]
+"""
+
+import argparse
+import copy
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dltlab import scene_file
+from dltlab.core.frames import project_to_pixels
+from dltlab.detect import read_image
+from dltlab.detect.charuco import detect_charuco
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def stats(e):
+    n = np.linalg.norm(e, axis=1)
+    return f"rms {np.sqrt((n ** 2).mean()):.4f}  median {np.median(n):.4f}  max {n.max():.4f}  " \
+           f"bias ({e[:, 0].mean():+.4f}, {e[:, 1].mean():+.4f})"
+
+
+def measure(sc, png):
+    img = read_image(png)
+    truth = dict(zip(sc.ids, project_to_pixels(sc.points, sc.iop, sc.eop, sc.width_px, sc.height_px,
+                                                sc.pitch_mm).uv))
+    det = detect_charuco(img, sc.boards, sc.dictionary, sc.ids)
+    raw_ids = list(det.raw_uv)
+    raw = np.array([det.raw_uv[i] for i in raw_ids], np.float32).reshape(-1, 1, 2)
+    sub = cv2.cornerSubPix(np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8), raw.copy(), (3, 3), (-1, -1),
+                           (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 50, 1e-4)).reshape(-1, 2)
+    return {"opencv": np.array([det.raw_uv[i] - truth[i] for i in raw_ids]),
+            "opencv+cornerSubPix": np.array([s - truth[i] for i, s in zip(raw_ids, sub)]),
+            "dltlab (pattern alignment)": np.array([u - truth[i] for i, u in zip(det.ids, det.uv)]),
+            }, len(sc.ids), len(det.ids), len(det.excluded)
+
+
+def random_poses(data, rng):
+    d = copy.deepcopy(data)
+    for b in d["targets"]["boards"]:
+        b["pose"]["phi_deg"] += float(rng.uniform(-10, 10))
+        b["pose"]["kappa_deg"] += float(rng.uniform(-20, 20))
+        b["pose"]["omega_deg"] += float(rng.uniform(-10, 10))
+    return d
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--samples", type=int, nargs="+", default=[16, 64])
+    ap.add_argument("--random", type=int, default=2, help="random board poses besides the shipped scene")
+    a = ap.parse_args(argv)
+    from dltlab.blender import build, render
+
+    base = json.loads((ROOT / "scenes" / "charuco-pair.json").read_text())
+    rng = np.random.default_rng(0)
+    scenes = [("charuco-pair", base)] + [(f"random-{k}", random_poses(base, rng)) for k in range(a.random)]
+    with tempfile.TemporaryDirectory() as tmp:
+        for samples in a.samples:
+            pooled = {}
+            for name, data in scenes:
+                data = dict(data, render={**data["render"], "samples": samples})
+                sc = scene_file.validate(data, name)
+                bscene, _ = build.fresh_scene(sc)
+                png = Path(tmp) / f"{name}-{samples}.png"
+                render.render_still(bscene, png)
+                res, declared, used, excluded = measure(sc, png)
+                print(f"{name:<14} {samples:3d} samples: {used} of {declared} corners used, {excluded} excluded")
+                for method, e in res.items():
+                    print(f"    {method:<28} {stats(e)}")
+                    pooled.setdefault(method, []).append(e)
+            for method, es in pooled.items():
+                print(f"all scenes     {samples:3d} samples  {method:<28} {stats(np.concatenate(es))}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -27,6 +27,8 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/core_throughput.py
 	$(BIN)/python benchmarks/accuracy.py
+	$(BIN)/python benchmarks/charuco_accuracy.py
+	$(BIN)/python benchmarks/detection_suite.py
 
 tables: $(STAMP)
 	$(BIN)/dltlab tables

@@ -40,6 +40,9 @@ ECC_ITERATIONS = 30        # started from the edge-fitted corners ECC converges 
 ECC_EPS = 1e-6
 ECC_MAX_SHIFT = 0.1        # of the marker's diagonal: a centre further from the corners' is refused
 NESTED_CANDIDATE_DIST = 0.25  # of the marker's diagonal: candidates of one id closer than this are one marker
+# OpenCV's default, of the image's larger side. 0.015 found more 12-14 px markers on oblique
+# fields, but lost one of closerange-aruco's 120 (an interplay with the candidate filters)
+MIN_MARKER_PERIMETER_RATE = 0.03
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
@@ -188,6 +191,7 @@ def detect_aruco(img, dictionary, ids_expected):
     params = cv2.aruco.DetectorParameters()
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
     params.minMarkerDistanceRate = MIN_MARKER_DISTANCE_RATE   # nested candidates are merged below
+    params.minMarkerPerimeterRate = MIN_MARKER_PERIMETER_RATE
     detector = cv2.aruco.ArucoDetector(d, params)
     img8 = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
     corners, found, _ = detector.detectMarkers(img8)

@@ -43,6 +43,9 @@ NESTED_CANDIDATE_DIST = 0.25  # of the marker's diagonal: candidates of one id c
 # OpenCV's default, of the image's larger side. 0.015 found more 12-14 px markers on oblique
 # fields, but lost one of closerange-aruco's 120 (an interplay with the candidate filters)
 MIN_MARKER_PERIMETER_RATE = 0.03
+# cell sampling for decoding: 8 px per cell (OpenCV's 4) reads 15-17 px markers better and stops
+# a white-cell contour inside 80-96 px markers decoding as id 190 (benchmarks/aruco_min_size.py)
+PERSPECTIVE_PX_PER_CELL = 8
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
@@ -192,6 +195,7 @@ def detect_aruco(img, dictionary, ids_expected):
     params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
     params.minMarkerDistanceRate = MIN_MARKER_DISTANCE_RATE   # nested candidates are merged below
     params.minMarkerPerimeterRate = MIN_MARKER_PERIMETER_RATE
+    params.perspectiveRemovePixelPerCell = PERSPECTIVE_PX_PER_CELL
     detector = cv2.aruco.ArucoDetector(d, params)
     img8 = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
     corners, found, _ = detector.detectMarkers(img8)

@@ -92,28 +92,27 @@ def marker_image_array(dictionary, marker_id, cell_px=MARKER_CELL_PX):
     return img.astype(np.float32) / 255.0, cells
 
 
-def _marker_image(dictionary, marker_id):
-    arr, cells = marker_image_array(dictionary, marker_id)
+def _packed_image(name, arr):
+    """A grey float image (rows top to bottom) as a packed, non-colour Blender image."""
     h, w = arr.shape
-    img = bpy.data.images.new(f"aruco {marker_id}", w, h, alpha=False, float_buffer=True)
+    img = bpy.data.images.new(name, w, h, alpha=False, float_buffer=True)
     img.colorspace_settings.name = "Non-Color"
     rgba = np.ones((h, w, 4), np.float32)
     rgba[..., :3] = arr[::-1, :, None]  # Blender's pixel rows run bottom to top
     img.pixels.foreach_set(rgba.ravel())
     img.pack()
-    return img, cells
+    return img
+
+
+def _marker_image(dictionary, marker_id):
+    arr, cells = marker_image_array(dictionary, marker_id)
+    return _packed_image(f"aruco {marker_id}", arr), cells
 
 
 def _board_object(b, dictionary, origin, k):
     """A ChArUco board as a textured, emissive quad in its pose (``boards``)."""
     arr, margin = boards.board_image(b, dictionary, boards.RASTER_PX_PER_SQUARE)
-    h, w = arr.shape
-    img = bpy.data.images.new(f"charuco {k}", w, h, alpha=False, float_buffer=True)
-    img.colorspace_settings.name = "Non-Color"
-    rgba = np.ones((h, w, 4), np.float32)
-    rgba[..., :3] = arr[::-1, :, None]  # Blender's pixel rows run bottom to top
-    img.pixels.foreach_set(rgba.ravel())
-    img.pack()
+    img = _packed_image(f"charuco {k}", arr)
     x1, y1 = b["squares_x"] * b["square"] + margin, b["squares_y"] * b["square"] + margin
     corners = [(-margin, -margin), (x1, -margin), (x1, y1), (-margin, y1)]
     verts = boards.to_ground(b, corners) - origin

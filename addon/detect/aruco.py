@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
+from .align import align_homography, apply
 from .detections import Detections
 from .edges import fit_line, intersect_lines, sample_profiles, step_edges
 
@@ -158,14 +159,10 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells, mask=None):
     b = 2 * k  # the black square's corners, in template pixels (centres at integers: - 0.5)
     src = np.array([[b, b], [n - b, b], [n - b, n - b], [b, n - b]], np.float32) - 0.5
     H0 = cv2.getPerspectiveTransform(src, corners.astype(np.float32)).astype(np.float32)
-    try:
-        _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
-                                    (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, ECC_ITERATIONS, ECC_EPS),
-                                    mask, 1)
-    except cv2.error:
+    H = align_homography(T, img, H0, ECC_ITERATIONS, ECC_EPS, mask)
+    if H is None:
         return None
-    c = H.astype(np.float64) @ np.array([(n - 1) / 2, (n - 1) / 2, 1.0])
-    centre = c[:2] / c[2]
+    centre = apply(H, (n - 1) / 2, (n - 1) / 2)
     if not np.all(np.isfinite(centre)) or np.linalg.norm(centre - corners.mean(axis=0)) > ECC_MAX_SHIFT * \
             np.linalg.norm(corners[0] - corners[2]):
         return None

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from .. import boards
+from .align import align_homography, apply
 from .aruco import MIN_MARKER_DISTANCE_RATE
 from .detections import Detections
 
@@ -71,14 +72,8 @@ class BoardTemplate:
                       [0, 1 / self.scale, (y0 + 0.5) / self.scale - self.margin], [0, 0, 1]])
         H0 = H_board @ A
         H0 = (H0 / H0[2, 2]).astype(np.float32)
-        try:
-            _, H = cv2.findTransformECC(T, img, H0, cv2.MOTION_HOMOGRAPHY,
-                                        (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, ECC_ITERATIONS, ECC_EPS),
-                                        None, 1)
-        except cv2.error:
-            return None
-        c = H.astype(np.float64) @ np.array([cx - x0 - 0.5, cy - y0 - 0.5, 1.0])
-        return c[:2] / c[2]
+        H = align_homography(T, img, H0, ECC_ITERATIONS, ECC_EPS)
+        return None if H is None else apply(H, cx - x0 - 0.5, cy - y0 - 0.5)
 
 
 def _px_per_square(H, q, square):

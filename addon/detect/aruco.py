@@ -47,6 +47,9 @@ MIN_MARKER_PERIMETER_RATE = 0.03
 # cell sampling for decoding: 8 px per cell (OpenCV's 4) reads 15-17 px markers better and stops
 # a white-cell contour inside 80-96 px markers decoding as id 190 (benchmarks/aruco_min_size.py)
 PERSPECTIVE_PX_PER_CELL = 8
+SECOND_PASS_PAD = 0.5           # a second-pass crop: the rejected candidate's box and half its size around
+TILE_MARKERS = 2.5              # second-pass tiles: about this many marker sides across, half overlapping
+MIN_TILE_PX = 128
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
@@ -182,6 +185,58 @@ def centre_from_diagonals(c):
     return p + t * r
 
 
+def _crops(rejected, found_corners, shape):
+    """Crop boxes (x0, y0, x1, y1) for the second pass: around every candidate the first
+    pass rejected, and overlapping tiles of about TILE_MARKERS marker sides (at least
+    MIN_TILE_PX) over the whole frame."""
+    H, W = shape
+    boxes = []
+    for cand in rejected or ():
+        q = cand.reshape(4, 2)
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        pad = SECOND_PASS_PAD * (hi - lo).max() + 2
+        boxes.append((*np.maximum(lo - pad, 0).astype(int), *(np.minimum(hi + pad, [W - 1, H - 1]) + 1).astype(int)))
+    sides = [np.linalg.norm(c.reshape(4, 2)[0] - c.reshape(4, 2)[1]) for c in found_corners]
+    tile = int(max(MIN_TILE_PX, TILE_MARKERS * (np.median(sides) if sides else 0)))
+    step = tile // 2
+    for y0 in range(0, max(1, H - step), step):
+        for x0 in range(0, max(1, W - step), step):
+            boxes.append((x0, y0, min(W, x0 + tile), min(H, y0 + tile)))
+    return boxes
+
+
+def _second_pass(img8, d, params, rejected, found_corners, found, expected):
+    """[(corners (1, 4, 2), id)] of expected markers the first pass missed, found in
+    crops. In a crowded frame OpenCV 4.11 stops examining its tree of nested candidate
+    contours after about depth 2, so a marker whose readable square lies deeper is never
+    decoded (``benchmarks/aruco_min_size.py``); in a crop with fewer markers it is. The
+    perimeter limits stay the frame's, in pixels. Run only while expected ids are missing."""
+    H, W = img8.shape
+    missing = set(expected) - set(found)
+    if not missing:
+        return []
+    min_perimeter_px = params.minMarkerPerimeterRate * max(H, W)
+    max_perimeter_px = params.maxMarkerPerimeterRate * max(H, W)
+    out = []
+    for x0, y0, x1, y1 in _crops(rejected, found_corners, (H, W)):
+        crop = img8[y0:y1, x0:x1]
+        if min(crop.shape) < 8:
+            continue
+        p = cv2.aruco.DetectorParameters()
+        for name in ("cornerRefinementMethod", "minMarkerDistanceRate", "perspectiveRemovePixelPerCell"):
+            setattr(p, name, getattr(params, name))
+        p.minMarkerPerimeterRate = min_perimeter_px / max(crop.shape)
+        p.maxMarkerPerimeterRate = max_perimeter_px / max(crop.shape)
+        cs, ids, _ = cv2.aruco.ArucoDetector(d, p).detectMarkers(crop)
+        for c, i in zip(cs, [] if ids is None else ids.ravel()):
+            if int(i) in missing:
+                missing.discard(int(i))
+                out.append((c + np.array([x0, y0], np.float32), int(i)))
+        if not missing:
+            break
+    return out
+
+
 def detect_aruco(img, dictionary, ids_expected):
     """ArUco markers of ``dictionary`` with the expected ids: the target point is the
     image of each marker's centre (module docstring). Returns Detections."""
@@ -195,9 +250,14 @@ def detect_aruco(img, dictionary, ids_expected):
     params.perspectiveRemovePixelPerCell = PERSPECTIVE_PX_PER_CELL
     detector = cv2.aruco.ArucoDetector(d, params)
     img8 = np.clip(img * 255.0 + 0.5, 0, 255).astype(np.uint8)
-    corners, found, _ = detector.detectMarkers(img8)
+    corners, found, rejected = detector.detectMarkers(img8)
     found = [] if found is None else [int(i) for i in found.ravel()]
     expected = set(int(i) for i in ids_expected)
+    corners, found = list(corners), found
+    extra = _second_pass(img8, d, params, rejected, corners, found, expected)
+    for c, i in extra:
+        corners.append(c)
+        found.append(i)
     groups = {}
     for c, i in zip(corners, found):
         groups.setdefault(i, []).append(c.reshape(4, 2).astype(np.float64))

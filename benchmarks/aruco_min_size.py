@@ -67,6 +67,7 @@ from dltlab.detect.aruco import (  # noqa: E402
     PERSPECTIVE_PX_PER_CELL,
     detect_aruco,
 )
+from dltlab.detect.correspondence import Prediction  # noqa: E402
 
 DICT = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, DICTIONARY))
 CELLS = DICT.markerSize + 2           # the black square, in cells
@@ -592,6 +593,66 @@ def id21_case(rng, configs, placements):
                       f"depth {c['depth']}  examined {'yes' if e else 'no '}  reads as {dec[0] if dec else '-'}")
 
 
+class TruthModel:
+    """A stand-in for ``check.observe.CameraModel``: every marker predicted at its true
+    centre plus a seeded offset of up to ``err_px``, with that bound (a camera known that
+    well after the first pass's matches), and the black square's half side as its radius."""
+
+    min_matches = 4
+
+    def __init__(self, truth, side, err_px, rng):
+        centres = np.array([c for _, c, _ in truth])
+        ang = rng.uniform(0, 2 * np.pi, len(truth))
+        off = err_px * np.sqrt(rng.uniform(0, 1, len(truth)))[:, None] * np.column_stack([np.cos(ang), np.sin(ang)])
+        n = len(truth)
+        self.pred = Prediction(centres + off, np.full(n, err_px), np.full(n, side / 2.0), np.full(n, side / 2.0),
+                               source="the truth, offset")
+
+    def predict(self, ids, uv):
+        return self.pred
+
+
+def predicted_sweep(sides, tilt, rng, err_px):
+    """res[side] = dict(n, found, wrong, rms): ``detect_aruco`` with a TruthModel on frames
+    of every id, fronto-parallel or tilted; ``rms`` of the found centres against the truth."""
+    res = {}
+    for side in sides:
+        n = found = wrong = 0
+        sq = []
+        for img8, truth in frames(side, np.arange(N_IDS), rng, tilt):
+            ids = [t[0] for t in truth]
+            det = detect_aruco(img8.astype(np.float32) / 255.0, DICTIONARY, ids,
+                               TruthModel(truth, side, err_px, rng))
+            at = {t[0]: t[1] for t in truth}
+            for i, uv in zip(det.ids, det.uv):
+                d = float(np.linalg.norm(uv - at[i]))
+                if d < side / 2:
+                    found += 1
+                    sq.append(d * d)
+                else:
+                    wrong += 1
+            n += len(truth)
+        res[side] = dict(n=n, alone=found, wrong=wrong, rms=float(np.sqrt(np.mean(sq))) if sq else float("nan"))
+    return res
+
+
+def predicted_case(rng, quick):
+    """Section 7: the smallest marker ``detect_aruco`` finds when a camera model predicts it
+    (``dltlab check``'s path): the crops around the predicted positions are upscaled."""
+    err_px = 3.0
+    sides = [8, 9, 10, 11, 12, 14, 16] if quick else list(range(6, 17))
+    out = {}
+    print(f"    predictions within {err_px:g} px; % found (wrong ids), centre RMS px against the truth")
+    print("    side   " + "  ".join(f"{x:>13}" for x in sides))
+    for tilt in (0, 60):
+        res = predicted_sweep(sides, np.radians(tilt), rng, err_px)
+        print(f"    {tilt:>2} deg  " + "  ".join(f"{100.0 * r['alone'] / r['n']:5.1f}%({r['wrong']}) {r['rms']:.3f}"
+                                          for r in res.values()))
+        out[tilt] = s_all(res)
+        print(f"    tilt {tilt} deg: every id found from {out[tilt]} px")
+    return out
+
+
 def report(name, res_cfg, summary, tilt):
     """The lines under a table for one setting; fills summary[(name, tilt)]."""
     sa = s_all(res_cfg, "alone")
@@ -674,6 +735,9 @@ def main(argv=None):
                     "distRate.125": {"minMarkerDistanceRate": 0.125}},
               4 if q else 10)
 
+    print("\n7. with a camera model's prediction (dltlab check): upscaled crops around the predicted markers")
+    predicted = predicted_case(rng, q)
+
     print("\nsummary: S_all (every id found, alone, at every side from it to 40 px); in the crowd, the lowest % "
           "found at those sides")
     for (k, tilt), (sa, floor, at) in summary.items():
@@ -684,6 +748,7 @@ def main(argv=None):
     p_60 = summary[(PROPOSED, 60)][0]
     print(f"opencv_ppc4_min_marker_side_px={p_fronto} opencv_ppc4_min_marker_side_px_tilt60={p_60}")
     print(f"min_marker_side_px_tilt60={summary[(DLTLAB, 60)][0]}")
+    print(f"predicted_min_marker_side_px={predicted[0]} predicted_min_marker_side_px_tilt60={predicted[60]}")
     print(f"min_marker_side_px={summary[(DLTLAB, 0)][0]}")
 
 

@@ -14,9 +14,15 @@ overlap). A disc or marker is *usable* when its image lies fully in the frame (w
 margin) and every other target's image is at least 1.5 of its diameters away (edge to edge, the images taken
 as circles of their largest radius); a disc's image must also be at least 2 px across its
 minor axis (``correspondence.MIN_SEMI_MINOR_PX``: one seen nearly edge-on has no reliable
-centroid). A match is *wrong* when the detection lies more than
+centroid), and a marker's black square at least ``aruco.MIN_DECODED_SIDE_PX`` across at its
+narrowest (the minor axis of its inscribed circle's image): the smallest from which every id
+is read, measured by ``benchmarks/aruco_min_size.py`` (section 7), the limit the issue asked
+to state where a marker cannot be read. A match is *wrong* when the detection lies more than
 WRONG_PX from its target's true projection. The last line is
-``wrong_matches=W matched_usable=F`` (goals: W = 0, F >= 0.99).
+``wrong_matches=W matched_usable=F`` (goals: W = 0, F >= 0.99). The columns ``apart`` and
+``m_apart`` count, beside them, the targets that pass every rule but the clearance (their
+images merely apart), and how many of those were matched: the crowded part of each field,
+which the clearance rule leaves out of F.
 
     python benchmarks/detection_suite.py [--fields 30] [--seed 0] [--samples 16]
 """
@@ -35,6 +41,7 @@ from dltlab.core.dlt import dlt_from_orientation
 from dltlab.core.frames import project_to_pixels
 from dltlab.core.targets import disc_image_ellipses
 from dltlab.dataset.poses import look_at
+from dltlab.detect.aruco import MIN_DECODED_SIDE_PX
 from dltlab.detect.charuco import CORNER_PATCH_SQUARES
 from dltlab.detect.correspondence import MIN_SEMI_MINOR_PX
 
@@ -125,7 +132,9 @@ def make_field(rng, index, samples):
 
 
 def usable(sc):
-    """(N,) bool: the module docstring's usable targets, from the true camera."""
+    """(usable, true pixels, separate), from the true camera: the module docstring's usable
+    targets (N,) bool, and those that pass every rule but the 1.5 diameters of clearance
+    (their images only apart: a crowded field's test)."""
     proj = project_to_pixels(sc.points, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm)
     if sc.target_kind == "charuco":   # a corner needs its alignment patch on the image
         d = np.linalg.norm(sc.eop.centre - sc.points, axis=1)
@@ -133,7 +142,7 @@ def usable(sc):
         uv = proj.uv
         ok = proj.in_front & (uv[:, 0] - r >= 0) & (uv[:, 1] - r >= 0) & (uv[:, 0] + r <= sc.width_px - 1) \
             & (uv[:, 1] + r <= sc.height_px - 1)
-        return ok, uv
+        return ok, uv, ok
     if sc.target_kind == "disc":
         _, ax = disc_image_ellipses(dlt_from_orientation(sc.iop, sc.eop), sc.points, sc.target_normals(),
                                     sc.target_size / 2)
@@ -142,14 +151,16 @@ def usable(sc):
     else:   # the black square's half diagonal, quiet zone included (1 of 6 cells each side)
         d = np.linalg.norm(sc.eop.centre - sc.points, axis=1)
         r = (sc.target_size * 8 / 6) / np.sqrt(2) * sc.iop.cx / d / sc.pitch_mm
-        thick = np.ones(len(r), bool)
+        _, ax = disc_image_ellipses(dlt_from_orientation(sc.iop, sc.eop), sc.points, sc.target_normals(),
+                                    sc.target_size / 2)
+        thick = 2 * ax[:, 1] / sc.pitch_mm >= MIN_DECODED_SIDE_PX
     uv = proj.uv
     ok = proj.in_front & (uv[:, 0] - r >= FRAME_MARGIN_PX - 0.5) & (uv[:, 1] - r >= FRAME_MARGIN_PX - 0.5) \
         & (uv[:, 0] + r <= sc.width_px - 0.5 - FRAME_MARGIN_PX) & (uv[:, 1] + r <= sc.height_px - 0.5 - FRAME_MARGIN_PX)
     gap = np.linalg.norm(uv[:, None] - uv[None], axis=-1) - r[:, None] - r[None]
     np.fill_diagonal(gap, np.inf)
     gap = np.where(np.isnan(gap), np.inf, gap)
-    return ok & thick & (gap.min(axis=1) >= USABLE_GAP_DIAMETERS * 2 * r), uv
+    return ok & thick & (gap.min(axis=1) >= USABLE_GAP_DIAMETERS * 2 * r), uv, ok & thick & (gap.min(axis=1) > 0)
 
 
 def main(argv=None):
@@ -167,8 +178,9 @@ def main(argv=None):
     from dltlab.detect import read_image
 
     total_usable = total_matched_usable = total_wrong = 0
+    per_kind = {}
     print(f"{'field':<9} {'description':<72} {'declared':>8} {'usable':>6} {'matched':>7} {'m_usable':>8} "
-          f"{'wrong':>5} {'s':>5}")
+          f"{'apart':>6} {'m_apart':>8} {'wrong':>5} {'s':>5}")
     with tempfile.TemporaryDirectory() as tmp:
         for f in range(a.fields):
             if a.only and f not in a.only:
@@ -181,16 +193,22 @@ def main(argv=None):
             png = Path(tmp) / f"{f:02d}.png"
             render.render_still(bscene, png)
             det, _ = detect_targets(sc, read_image(png))
-            ok, uv_true = usable(sc)
+            ok, uv_true, apart = usable(sc)
             index = {pid: k for k, pid in enumerate(sc.ids)}
             wrong = sum(np.linalg.norm(u - uv_true[index[i]]) > WRONG_PX for i, u in zip(det.ids, det.uv))
             matched = set(det.ids)
             m_usable = sum(1 for k, pid in enumerate(sc.ids) if ok[k] and pid in matched)
+            m_apart = sum(1 for k, pid in enumerate(sc.ids) if apart[k] and pid in matched)
             total_usable += int(ok.sum())
             total_matched_usable += m_usable
             total_wrong += int(wrong)
+            t_kind = per_kind.setdefault(sc.target_kind, np.zeros(5, int))
+            t_kind += [int(ok.sum()), m_usable, int(apart.sum()), m_apart, int(wrong)]
             print(f"{data['name']:<9} {desc:<72} {len(sc.ids):8d} {int(ok.sum()):6d} {len(det.ids):7d} "
-                  f"{m_usable:8d} {int(wrong):5d} {time.perf_counter() - t:5.1f}", flush=True)
+                  f"{m_usable:8d} {int(apart.sum()):6d} {m_apart:8d} {int(wrong):5d} {time.perf_counter() - t:5.1f}",
+                  flush=True)
+    for kind, (u, mu, ap, ma, w) in per_kind.items():
+        print(f"{kind}: usable {u}, matched {mu}; apart {ap}, matched {ma}; wrong {w}")
     frac = total_matched_usable / total_usable if total_usable else float("nan")
     print(f"wrong_matches={total_wrong} matched_usable={frac:.4f}")
     return 0

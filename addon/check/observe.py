@@ -217,7 +217,7 @@ def detect_targets(sc, img):
     """(Detections in pixels of the scene's targets in ``img``, the last Prediction or
     None for coded targets)."""
     if sc.target_kind == "aruco":
-        return detect_aruco(img, sc.dictionary, sc.ids), None
+        return detect_aruco(img, sc.dictionary, sc.ids, CameraModel(sc)), None
     if sc.target_kind == "charuco":
         return detect_charuco(img, sc.boards, sc.dictionary, sc.ids), None
     return detect_discs(img, sc.ids, CameraModel(sc))

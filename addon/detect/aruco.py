@@ -15,7 +15,14 @@ target point is found in two further steps:
      the four outer edges, so a noisy render moves it more),
      and the report's notes say so.
 The accuracy of the whole is measured by ``benchmarks/accuracy.py`` (closerange-aruco).
-An id seen at two places is *duplicated* and dropped. A marker whose edge profiles another
+With a camera model (``dltlab check``), the markers are checked against it: an id read
+farther from its predicted centre than the prediction's reach is a misread (a contour
+inside or around another marker) and ignored there; a marker the first pass missed is
+looked for in a crop around its prediction, upscaled so that small markers decode; the
+robust refit of all centres (``check.observe``) excludes its outliers; and a marker still
+not found is excluded with its reason where the prediction puts it outside the frame, on
+its edge, behind the camera, or below MIN_DECODED_SIDE_PX (the limit measured by
+``benchmarks/aruco_min_size.py``). An id seen at two places is *duplicated* and dropped. A marker whose edge profiles another
 marker's square reaches, or whose quiet zone the frame edge cuts, is excluded and
 reported; a neighbour that reaches only the rest of the refinement window (the ECC
 template: the square, the quiet zone and one cell of background) is masked out of the
@@ -27,6 +34,7 @@ import numpy as np
 
 from ..errors import InputError
 from .align import align_homography, apply
+from .correspondence import Model
 from .detections import Detections
 from .edges import fit_line, intersect_lines, sample_profiles, step_edges
 
@@ -50,6 +58,13 @@ PERSPECTIVE_PX_PER_CELL = 8
 SECOND_PASS_PAD = 0.5           # a second-pass crop: the rejected candidate's box and half its size around
 TILE_MARKERS = 2.5              # second-pass tiles: about this many marker sides across, half overlapping
 MIN_TILE_PX = 128
+SECOND_PASS_SIDE_PX = 48        # a predicted crop is upscaled until the marker's side is about this
+MAX_UPSCALE = 6
+SECOND_PASS_PERIMETER = (0.5, 2.0)  # candidates' perimeters, of the predicted marker's
+# the black square's narrowest image width from which every id is read when a camera predicts
+# it (benchmarks/aruco_min_size.py, section 7: 12 px square-on, 10 px at 60 degrees); a missed
+# marker predicted narrower (the inscribed circle's minor axis) is excluded as too small
+MIN_DECODED_SIDE_PX = 12.0
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
@@ -185,61 +200,162 @@ def centre_from_diagonals(c):
     return p + t * r
 
 
-def _crops(rejected, found_corners, shape):
-    """Crop boxes (x0, y0, x1, y1) for the second pass: around every candidate the first
-    pass rejected, and overlapping tiles of about TILE_MARKERS marker sides (at least
-    MIN_TILE_PX) over the whole frame."""
+def _tile_crops(rejected, found_corners, shape):
+    """Crops (x0, y0, x1, y1, scale, min_perimeter_px, max_perimeter_px, wanted) for a
+    second pass without a camera model (``wanted`` None: any missing id is taken): around
+    every candidate the first pass rejected, and overlapping tiles of about TILE_MARKERS
+    marker sides (at least MIN_TILE_PX) over the whole frame, at the first pass's scale and
+    perimeter limits."""
     H, W = shape
+    params = cv2.aruco.DetectorParameters()
+    limits = (MIN_MARKER_PERIMETER_RATE * max(H, W), params.maxMarkerPerimeterRate * max(H, W))
     boxes = []
     for cand in rejected or ():
         q = cand.reshape(4, 2)
         lo, hi = q.min(axis=0), q.max(axis=0)
         pad = SECOND_PASS_PAD * (hi - lo).max() + 2
-        boxes.append((*np.maximum(lo - pad, 0).astype(int), *(np.minimum(hi + pad, [W - 1, H - 1]) + 1).astype(int)))
+        boxes.append((*np.maximum(lo - pad, 0).astype(int), *(np.minimum(hi + pad, [W - 1, H - 1]) + 1).astype(int),
+                      1, *limits, None))
     sides = [np.linalg.norm(c.reshape(4, 2)[0] - c.reshape(4, 2)[1]) for c in found_corners]
     tile = int(max(MIN_TILE_PX, TILE_MARKERS * (np.median(sides) if sides else 0)))
     step = tile // 2
     for y0 in range(0, max(1, H - step), step):
         for x0 in range(0, max(1, W - step), step):
-            boxes.append((x0, y0, min(W, x0 + tile), min(H, y0 + tile)))
+            boxes.append((x0, y0, min(W, x0 + tile), min(H, y0 + tile), 1, *limits, None))
     return boxes
 
 
-def _second_pass(img8, d, params, rejected, found_corners, found, expected):
-    """[(corners (1, 4, 2), id)] of expected markers the first pass missed, found in
-    crops. In a crowded frame OpenCV 4.11 stops examining its tree of nested candidate
-    contours after about depth 2, so a marker whose readable square lies deeper is never
-    decoded (``benchmarks/aruco_min_size.py``); in a crop with fewer markers it is. The
-    perimeter limits stay the frame's, in pixels. Run only while expected ids are missing."""
-    H, W = img8.shape
-    missing = set(expected) - set(found)
-    if not missing:
-        return []
-    min_perimeter_px = params.minMarkerPerimeterRate * max(H, W)
-    max_perimeter_px = params.maxMarkerPerimeterRate * max(H, W)
+def _predicted_crops(pred, index, missing, shape):
+    """One crop per missing marker whose predicted centre lies in the frame: its predicted
+    image (quiet zone included) grown by the prediction's error bound, upscaled until the
+    marker's predicted side is about SECOND_PASS_SIDE_PX (at most MAX_UPSCALE times; OpenCV
+    samples a cell from a few pixels, so a 10 px marker reads after upscaling but not
+    before), with perimeter limits around the predicted one. ``wanted`` is (id, predicted
+    centre, reach px): only that id, read within that reach, is taken from the crop."""
+    H, W = shape
+    boxes = []
+    for i in sorted(missing):
+        k = index[i]
+        uv, err = pred.uv[k], float(pred.err_px[k])
+        side = 2.0 * float(pred.radius_px[k])
+        if not (np.all(np.isfinite(uv)) and np.isfinite(err) and side > 0):
+            continue
+        if uv[0] < -0.5 or uv[1] < -0.5 or uv[0] > W - 0.5 or uv[1] > H - 0.5:
+            continue
+        half = err + side
+        lo = np.maximum(np.floor(uv - half), 0).astype(int)
+        hi = np.minimum(np.ceil(uv + half) + 1, [W, H]).astype(int)
+        scale = int(np.clip(np.ceil(SECOND_PASS_SIDE_PX / side), 1, MAX_UPSCALE))
+        perimeter = 4.0 * side
+        boxes.append((lo[0], lo[1], hi[0], hi[1], scale,
+                      SECOND_PASS_PERIMETER[0] * perimeter, SECOND_PASS_PERIMETER[1] * perimeter,
+                      (i, uv, err + side / 2)))
+    return boxes
+
+
+def _second_pass(img8, d, params, crops, missing):
+    """[(corners (1, 4, 2) px, id)] of ``missing`` markers found in ``crops`` (see
+    ``_tile_crops``, ``_predicted_crops``). In a crowded frame OpenCV 4.11 stops examining
+    its tree of nested candidate contours after about depth 2, so a marker whose readable
+    square lies deeper is never decoded (``benchmarks/aruco_min_size.py``); in a crop with
+    fewer markers it is."""
+    missing = set(missing)
     out = []
-    for x0, y0, x1, y1 in _crops(rejected, found_corners, (H, W)):
+    for x0, y0, x1, y1, scale, min_perimeter_px, max_perimeter_px, wanted in crops:
+        if not missing:
+            break
+        if wanted is not None and wanted[0] not in missing:
+            continue
         crop = img8[y0:y1, x0:x1]
         if min(crop.shape) < 8:
             continue
+        if scale > 1:
+            crop = cv2.resize(crop, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
         p = cv2.aruco.DetectorParameters()
         for name in ("cornerRefinementMethod", "minMarkerDistanceRate", "perspectiveRemovePixelPerCell"):
             setattr(p, name, getattr(params, name))
-        p.minMarkerPerimeterRate = min_perimeter_px / max(crop.shape)
-        p.maxMarkerPerimeterRate = max_perimeter_px / max(crop.shape)
+        p.minMarkerPerimeterRate = scale * min_perimeter_px / max(crop.shape)
+        p.maxMarkerPerimeterRate = max(p.minMarkerPerimeterRate, scale * max_perimeter_px / max(crop.shape))
         cs, ids, _ = cv2.aruco.ArucoDetector(d, p).detectMarkers(crop)
         for c, i in zip(cs, [] if ids is None else ids.ravel()):
-            if int(i) in missing:
-                missing.discard(int(i))
-                out.append((c + np.array([x0, y0], np.float32), int(i)))
-        if not missing:
-            break
+            # an upscaled pixel centre j lies at (j + 0.5) / scale - 0.5 in the crop
+            c = (c + 0.5) / scale - 0.5 + np.array([x0, y0], np.float32)
+            if int(i) not in missing or (wanted is not None and (
+                    int(i) != wanted[0] or np.linalg.norm(c.reshape(4, 2).mean(axis=0) - wanted[1]) > wanted[2])):
+                continue    # with a prediction, another id read in the crop may be a misread
+            missing.discard(int(i))
+            out.append((c, int(i)))
     return out
 
 
-def detect_aruco(img, dictionary, ids_expected):
+def _first_prediction(model, corners, found, index):
+    """The model's prediction from the first pass's markers (an id seen once, its centre
+    from the raw corners' diagonals), or from the approximate camera where they are too
+    few to fit."""
+    seen = {}
+    for c, i in zip(corners, found):
+        seen.setdefault(i, []).append(c.reshape(4, 2).astype(np.float64))
+    ids, uv = [], []
+    for i, cands in seen.items():
+        centre = centre_from_diagonals(cands[0]) if len(cands) == 1 and i in index else None
+        if centre is not None:
+            ids.append(i)
+            uv.append(centre)
+    pred = model.predict(ids, np.array(uv).reshape(-1, 2)) if len(ids) >= model.min_matches else None
+    return pred if pred is not None else model.predict([], np.zeros((0, 2)))
+
+
+def _near_prediction(corners, found, pred, index):
+    """The candidates whose centre lies within the prediction's reach of their id's
+    predicted centre (its error bound and half the marker's side), and the ids of those
+    that do not (misreads: a contour inside or around a marker decoded as another id)."""
+    kept_c, kept_i, misread = [], [], []
+    for c, i in zip(corners, found):
+        k = index.get(i)
+        if k is None:
+            kept_c.append(c)        # not in the scene: noted as a stray below
+            kept_i.append(i)
+            continue
+        reach = pred.err_px[k] + pred.radius_px[k]
+        if np.linalg.norm(c.reshape(4, 2).mean(axis=0) - pred.uv[k]) <= reach:   # NaN (behind): False
+            kept_c.append(c)
+            kept_i.append(i)
+        else:
+            misread.append(i)
+    return kept_c, kept_i, sorted(set(misread))
+
+
+def _why_not_seen(pred, k, shape, cells):
+    """Why a marker the detector did not find could not be found, from its prediction
+    (behind the camera, outside the frame or cut by it, quiet zone included, or smaller than
+    MIN_DECODED_SIDE_PX), or None: then it is missing."""
+    H, W = shape
+    uv = pred.uv[k]
+    if not np.all(np.isfinite(uv)):
+        return "behind the camera"
+    reach = np.sqrt(2.0) * pred.radius_px[k] * (cells + 2 * QUIET_ZONE_CELLS) / cells
+    if uv[0] + reach < -0.5 or uv[1] + reach < -0.5 or uv[0] - reach > W - 0.5 or uv[1] - reach > H - 0.5:
+        return "outside the frame"
+    if uv[0] - reach < -0.5 or uv[1] - reach < -0.5 or uv[0] + reach > W - 0.5 or uv[1] + reach > H - 0.5:
+        return "cut by the frame edge"
+    # the inscribed circle's minor axis: the square's narrowest width, its side where the
+    # foreshortening runs along the marker's axes
+    narrow = 2.0 * float(pred.minor_px[k])
+    if narrow < MIN_DECODED_SIDE_PX:
+        return (f"too small to decode: {narrow:.1f} px across at its narrowest, below the "
+                f"{MIN_DECODED_SIDE_PX:g} px from which every id is read")
+    return None
+
+
+def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     """ArUco markers of ``dictionary`` with the expected ids: the target point is the
-    image of each marker's centre (module docstring). Returns Detections."""
+    image of each marker's centre (module docstring). Returns Detections.
+
+    With a camera ``model`` (``correspondence.Model``, predicting ``ids_expected`` in
+    order), markers the first pass missed are looked for in upscaled crops around their
+    predicted positions, and a marker whose centre the model's robust refit rejects (a
+    misread id, at the wrong place) is excluded with its distance. Without one, the
+    second pass searches tiles over the whole frame."""
     if not hasattr(cv2.aruco, dictionary):
         raise InputError(f"unknown ArUco dictionary {dictionary!r}")
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
@@ -253,8 +369,18 @@ def detect_aruco(img, dictionary, ids_expected):
     corners, found, rejected = detector.detectMarkers(img8)
     found = [] if found is None else [int(i) for i in found.ravel()]
     expected = set(int(i) for i in ids_expected)
-    corners, found = list(corners), found
-    extra = _second_pass(img8, d, params, rejected, corners, found, expected)
+    index = {int(i): k for k, i in enumerate(ids_expected)}
+    corners = list(corners)
+    pred, misread = None, []
+    if model is not None:
+        pred = _first_prediction(model, corners, found, index)
+        corners, found, misread = _near_prediction(corners, found, pred, index)
+    missing = expected - set(found)
+    extra = []
+    if missing:
+        crops = (_tile_crops(rejected, corners, img8.shape) if pred is None else
+                 _predicted_crops(pred, index, missing, img8.shape))
+        extra = _second_pass(img8, d, params, crops, missing)
     for c, i in extra:
         corners.append(c)
         found.append(i)
@@ -262,6 +388,8 @@ def detect_aruco(img, dictionary, ids_expected):
     for c, i in zip(corners, found):
         groups.setdefault(i, []).append(c.reshape(4, 2).astype(np.float64))
     det = Detections.empty()
+    if misread:
+        det.notes.append(f"ids read where the camera does not put them, ignored there: {misread}")
     strays = sorted(i for i in groups if i not in expected)
     if strays:
         det.notes.append(f"ids not in the scene ignored: {strays}")
@@ -298,11 +426,28 @@ def detect_aruco(img, dictionary, ids_expected):
             fallback.append(i)
         if centre is not None:
             uv[i] = centre
+    if model is not None and len(uv) >= model.min_matches:
+        ids = [i for i in ids_expected if int(i) in uv]
+        final = model.predict(ids, np.array([uv[int(i)] for i in ids]))
+        if final is None:
+            det.notes.append("the markers found could not be fitted by a camera: their ids are unchecked")
+        else:
+            pred = final
+            for i in final.outliers:
+                off = float(np.linalg.norm(final.uv[index[int(i)]] - uv.pop(int(i))))
+                det.excluded[int(i)] = (f"read {off:.1f} px from where the camera fitted to the other "
+                                        "markers puts it (a misread id?)")
     if masked:
         det.notes.append(f"markers {masked}: neighbours masked out of the pattern alignment")
     if fallback:
         det.notes.append(f"markers {fallback}: pattern alignment did not converge, "
                          "centre from the edge-fitted corners' diagonals")
+    if pred is not None:
+        for i in ids_expected:
+            if int(i) not in uv and int(i) not in det.excluded and int(i) not in det.duplicated:
+                why = _why_not_seen(pred, index[int(i)], img.shape, cells)
+                if why:
+                    det.excluded[int(i)] = why
     order = [i for i in ids_expected if int(i) in uv]
     det.ids = order
     det.uv = np.array([uv[int(i)] for i in order], dtype=float).reshape(-1, 2)

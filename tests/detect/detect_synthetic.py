@@ -191,3 +191,33 @@ def marker_image(shape, markers, blur=0.0, dictionary=DICTIONARY):
         corners.append(k)
     np.clip(img, 0.0, 1.0, out=img)   # round-off of the additive quiet zone
     return finish(img, blur), np.array(centres), np.array(corners)
+
+
+def oblique_homography(centre, side, angle, tilt=0.0, cells=6):
+    """Pattern cells -> pixels: a square of ``side`` px rotated by ``angle``, or, tilted, a
+    rectangle ``side`` px across at its narrowest (side / cos(tilt) the other way), the
+    foreshortening along the marker's first axis (orthographic)."""
+    s = np.array([side / cells / np.cos(tilt), side / cells])
+    c, n = np.cos(angle), np.sin(angle)
+    A = np.array([[c, -n], [n, c]]) @ np.diag(s)
+    t = np.asarray(centre, float) - A @ np.array([cells / 2, cells / 2])
+    return np.array([[A[0, 0], A[0, 1], t[0]], [A[1, 0], A[1, 1], t[1]], [0.0, 0.0, 1.0]])
+
+
+class KnownCamera:
+    """A ``detect.correspondence.Model`` for synthetic frames: every target predicted at a
+    given position with a given error bound and image size, whatever was matched (the
+    camera a check knows after its first matches, to within ``err_px``)."""
+
+    min_matches = 4
+
+    def __init__(self, uv, err_px, radius_px, minor_px=None):
+        from dltlab.detect.correspondence import Prediction
+        uv = np.asarray(uv, float).reshape(-1, 2)
+        n = len(uv)
+        minor = radius_px if minor_px is None else minor_px
+        self.prediction = Prediction(uv, np.full(n, float(err_px)), np.broadcast_to(radius_px, (n,)).astype(float),
+                                     np.broadcast_to(minor, (n,)).astype(float), source="known")
+
+    def predict(self, ids, uv):
+        return self.prediction

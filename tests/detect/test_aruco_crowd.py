@@ -53,3 +53,19 @@ def test_without_the_second_pass_opencv_misses_some(monkeypatch):
             img, ids, _ = _layout(rng, first)
             missed += len(aruco.detect_aruco(img, "DICT_4X4_250", ids).missing)
     assert missed > 0
+
+
+@pytest.mark.parametrize("first", [10, 30])
+def test_with_a_prediction_every_marker_of_the_small_layout_is_found(first):
+    """With the camera's prediction (to 3 px) the second pass looks in upscaled crops around
+    the missing markers with perimeter limits around the predicted one, so the white-cell
+    contour that reads as id 190 inside id 35 is no candidate there: every marker is found,
+    in the frames where the test above fails too."""
+    from detect_synthetic import KnownCamera
+    rng = np.random.default_rng(first)
+    for _ in range(6):
+        img, ids, centres = _layout(rng, first)
+        guess = centres + rng.uniform(-2, 2, centres.shape)
+        det = aruco.detect_aruco(img, "DICT_4X4_250", ids, KnownCamera(guess, 3.0, 33.0))
+        assert det.ids == ids, det.missing
+        assert np.abs(det.uv - centres).max() < 0.1

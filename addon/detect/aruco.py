@@ -22,11 +22,18 @@ looked for in a crop around its prediction, upscaled so that small markers decod
 robust refit of all centres (``check.observe``) excludes its outliers; and a marker still
 not found is excluded with its reason where the prediction puts it outside the frame, on
 its edge, behind the camera, or below MIN_DECODED_SIDE_PX (the limit measured by
-``benchmarks/aruco_min_size.py``). An id seen at two places is *duplicated* and dropped. A marker whose edge profiles another
-marker's square reaches, or whose quiet zone the frame edge cuts, is excluded and
-reported; a neighbour that reaches only the rest of the refinement window (the ECC
-template: the square, the quiet zone and one cell of background) is masked out of the
-alignment, since inside the window it biases the centre by tenths of a pixel.
+``benchmarks/aruco_min_size.py``). An id seen at two places is *duplicated* and dropped.
+
+A marker is excluded and reported when another marker's square reaches its edge
+profiles, another's quiet zone overlaps its square (one hides part of the other), the
+frame edge cuts its quiet zone, or its fitted edges are bent (their step positions lie
+off their lines by EDGE_BENT_FACTOR times the frame's median marker); these tests are made
+on OpenCV's corners and again on the edge-fitted ones. Otherwise a neighbour that
+reaches only the rest of the refinement window (the ECC template: the square, the quiet
+zone and one cell of background) is masked out of the alignment, placed from its
+edge-fitted corners, since inside the window it biases the centre by tenths of a pixel.
+What masking leaves, with quiet zones that touch (markers 1.3 sides apart), is a few
+hundredths of a pixel, up to 0.1-0.2 px on some markers (README, ArUco markers).
 """
 
 import cv2
@@ -42,6 +49,12 @@ MIN_EDGE_PX = 8            # a marker edge shorter than this gives too few profi
 EDGE_SPAN = (0.1, 0.9)     # profiles along the middle 80 % of an edge: the corners are blurred
 PROFILES_PER_PX = 0.8      # one profile per pixel of that middle part
 MIN_PROFILES = 8
+# an edge's step positions off their fitted line (RMS) by more than EDGE_BENT_FACTOR times the
+# frame's median marker, and this, are bent by something else in the image: clean synthetic
+# edges give <= 0.006 px, edges a neighbour reaches 0.1-0.4 px; a 16-sample render's noise
+# about 0.04 px
+EDGE_MAX_RMS_PX = 0.02
+EDGE_BENT_FACTOR = 2.5
 EDGE_REACH_CELLS = 0.6     # profile half-length: inside the border cell and the quiet zone
 PROFILE_STEP_PX = 0.05     # sampling step along a profile
 TEMPLATE_CELL_PX = 8       # ECC template pixels per marker cell
@@ -95,7 +108,7 @@ def grown(corners, cells, extra_cells):
 
 def neighbours(quads, cells, shape):
     """For each marker: (why it is excluded, or None; the neighbours to mask in its ECC
-    window). A neighbour's black square that reaches this marker's edge profiles (its
+    window, whether or not it is excluded). A neighbour's black square that reaches this marker's edge profiles (its
     white quiet zone looks like this marker's own there), or a frame edge that cuts its
     quiet zone, excludes it: its corners would be biased. A neighbour, quiet zone included, that
     reaches only the window's outer ring is masked out of the alignment."""
@@ -104,16 +117,20 @@ def neighbours(quads, cells, shape):
     out = {}
     for i, q in quads.items():
         win = grown(q, cells, WINDOW_EXTRA_CELLS)
+        mask = [zones[j] for j in quads if j != i and convex_overlap(win, zones[j])]
         z = zones[i]    # the window's outer ring is black background, as the frame's outside reads
         if z.min() < 0 or z[:, 0].max() > W - 1 or z[:, 1].max() > H - 1:
-            out[i] = ("its quiet zone is cut by the frame edge", [])
+            out[i] = ("its quiet zone is cut by the frame edge", mask)
             continue
         edge_zone = grown(q, cells, 2 * EDGE_REACH_CELLS)
+        square = grown(q, cells, BLUR_CELLS)
         hit = [j for j in quads if j != i and convex_overlap(edge_zone, grown(quads[j], cells, BLUR_CELLS))]
-        if hit:
-            out[i] = (f"marker {hit[0]} overlaps its edges", [])
-            continue
-        out[i] = (None, [zones[j] for j in quads if j != i and convex_overlap(win, zones[j])])
+        # two images closer than their quiet zones: one marker hides part of the other (at
+        # another depth), or the layout has no quiet zone there; either way both are off
+        over = [j for j in quads if j != i and convex_overlap(square, zones[j])]
+        why = (f"marker {hit[0]} overlaps its edges" if hit else
+               f"marker {over[0]}'s quiet zone overlaps its square (one hides part of the other)" if over else None)
+        out[i] = (why, mask)
     return out
 
 
@@ -128,11 +145,12 @@ def neighbour_mask(shape, zones):
     return mask
 
 
-def refine_marker_corners(img, corners, cells):
-    """Corners (4, 2) of a marker's black square from straight-line fits of its 4 edges:
-    one profile per pixel of edge length over its middle 80 %."""
+def _edge_points(img, corners, cells):
+    """Per edge k (corners k -> k+1), the sub-pixel step positions (P, 2) along its normal,
+    one profile per pixel of edge length over its middle 80 %; None where an edge is too
+    short or fewer than half its profiles show a clear step."""
     centre = corners.mean(axis=0)
-    lines = []
+    out = []
     for k in range(4):
         a, b = corners[k], corners[(k + 1) % 4]
         t = b - a
@@ -151,7 +169,11 @@ def refine_marker_corners(img, corners, cells):
         good = np.isfinite(x)
         if good.sum() < len(x) // 2:                 # at least half need a clear step
             return None
-        lines.append(fit_line(base[good] + (x[good] - reach)[:, None] * n[None]))
+        out.append(base[good] + (x[good] - reach)[:, None] * n[None])
+    return out
+
+
+def _corners_from_lines(lines):
     out = []
     for k in range(4):
         corner = intersect_lines(*lines[k - 1], *lines[k])
@@ -159,6 +181,28 @@ def refine_marker_corners(img, corners, cells):
             return None
         out.append(corner)
     return np.array(out)
+
+
+def refine_marker_corners(img, corners, cells):
+    """Corners (4, 2) of a marker's black square from straight-line fits of its 4 edges
+    (``_edge_points``), or None."""
+    pts = _edge_points(img, corners, cells)
+    return None if pts is None else _corners_from_lines([fit_line(p) for p in pts])
+
+
+def edge_straightness(img, corners, cells):
+    """The largest RMS distance (px) of an edge's step positions from their fitted line,
+    with the profiles placed from ``corners`` (the refined ones): a clean edge is straight
+    to a few thousandths of a pixel; a neighbour or occluder that reaches the profiles
+    bends it. None where the edges cannot be sampled."""
+    pts = _edge_points(img, corners, cells)
+    if pts is None:
+        return None
+    worst = 0.0
+    for p in pts:
+        m, d = fit_line(p)
+        worst = max(worst, float(np.sqrt(np.mean(((p - m) @ np.array([-d[1], d[0]])) ** 2))))
+    return worst
 
 
 def marker_centre_ecc(img, dictionary, marker_id, corners, cells, mask=None):
@@ -410,13 +454,33 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     cells = d.markerSize + 2
     around = neighbours(chosen, cells, img.shape)
     det.excluded = {i: why for i, (why, _) in around.items() if why is not None}
+    # every marker's corners from its edges first: the neighbours masked out of a marker's
+    # alignment window are placed from them, since OpenCV's corners (off by tenths of a
+    # pixel, more on small markers) leave a neighbour's blurred quiet zone in the window
+    # (0.05-0.15 px of bias at 1.6 sides apart, synthetic; 0.005 px with exact masks)
+    edges = {i: refine_marker_corners(img, raw, cells) for i, raw in chosen.items() if around[i][0] is None}
+    quads = {i: raw if edges.get(i) is None else edges[i] for i, raw in chosen.items()}
+    masks = neighbours(quads, cells, img.shape)
+    for i, (why, _) in masks.items():    # OpenCV's corners may hide an overlap the edges show
+        if why is not None and i not in det.excluded:
+            det.excluded[i] = why
+    # straightness is noise-limited on a render (a few hundredths of a pixel at 16 samples),
+    # so an edge is bent when it is well beyond the frame's typical marker
+    bent = {i: edge_straightness(img, quads[i], cells) for i in chosen if edges.get(i) is not None
+            and i not in det.excluded}
+    bent = {i: b for i, b in bent.items() if b is not None}
+    bent_median = float(np.median(list(bent.values()))) if bent else 0.0
+    bent_limit = max(EDGE_BENT_FACTOR * bent_median, EDGE_MAX_RMS_PX)
     fallback, masked = [], []
-    for i, raw in chosen.items():
-        why, zones = around[i]
-        if why is not None:
+    for i in chosen:
+        if i in det.excluded:
             continue
-        edges = refine_marker_corners(img, raw, cells)
-        start = raw if edges is None else edges
+        start = quads[i]
+        if bent.get(i, 0.0) > bent_limit:
+            det.excluded[i] = (f"its edges are not straight ({bent[i]:.3f} px RMS from their lines, the frame's "
+                               f"markers {bent_median:.3f}): a neighbour or something in front reaches them")
+            continue
+        zones = masks[i][1]
         mask = neighbour_mask(img.shape, zones) if zones else None
         if zones:
             masked.append(i)

@@ -82,3 +82,42 @@ def test_markers_that_cannot_be_seen_are_excluded_with_their_reason():
     assert det.excluded[behind] == "behind the camera"
     assert det.excluded[small].startswith("too small to decode: 6.0 px across at its narrowest")
     assert f"{MIN_DECODED_SIDE_PX:g} px" in det.excluded[small]
+
+
+def _crowd(rng, spacing_sides, side=36.0):
+    """5 x 7 markers ``spacing_sides`` sides apart, each tilted up to 30 degrees (its image up
+    to 1.15 sides long) and rotated up to 8 degrees."""
+    ms = []
+    for r in range(5):
+        for c in range(7):
+            centre = 60 + spacing_sides * side * np.array([c, r]) + rng.uniform(-0.5, 0.5, 2)
+            ms.append((r * 7 + c, oblique_homography(centre, side * rng.uniform(0.93, 1.07),
+                                                     np.radians(rng.uniform(-8, 8)), np.radians(rng.uniform(0, 30)))))
+    shape = (int(120 + 4 * spacing_sides * side), int(120 + 6 * spacing_sides * side))
+    img, centres, _ = marker_image(shape, ms, blur=0.6)
+    return img, [m for m, _ in ms], centres
+
+
+def test_neighbours_in_the_window_are_masked_from_their_edge_fitted_corners():
+    """1.6 sides apart a neighbour's quiet zone lies in a marker's alignment window. Masked
+    where OpenCV's corners put it, the centres were off by up to 0.19 px (0.085 px RMS);
+    placed from the edge-fitted corners, every one is within a few hundredths."""
+    rng = np.random.default_rng(2)
+    img, ids, centres = _crowd(rng, 1.6)
+    det = detect_aruco(img, DICTIONARY, ids, KnownCamera(centres + 1.0, 3.0, 18.0))
+    assert det.ids == ids
+    assert any("neighbours masked" in n for n in det.notes)
+    np.testing.assert_array_less(np.linalg.norm(det.uv - centres, axis=1), 0.03)
+
+
+def test_markers_whose_quiet_zones_overlap_a_square_are_excluded():
+    """1.3 sides apart some quiet zones overlap a neighbour's square (as when one marker hides
+    part of another): both are excluded with that reason, and so is a marker whose fitted
+    edges a neighbour bends; the rest are kept."""
+    rng = np.random.default_rng(2)
+    img, ids, centres = _crowd(rng, 1.3)
+    det = detect_aruco(img, DICTIONARY, ids, KnownCamera(centres + 1.0, 3.0, 18.0))
+    reasons = list(det.excluded.values())
+    assert any("quiet zone overlaps its square (one hides part of the other)" in r for r in reasons)
+    assert any(r.startswith("its edges are not straight") for r in reasons)
+    assert len(det.ids) + len(det.excluded) == len(ids) and len(det.ids) >= 10

@@ -36,16 +36,19 @@ every measured side up to 40 px (over all placements).
 Sections: 1 checks (renderer, detect_aruco); 2 each detector parameter alone, near the
 limit; 3 fronto-parallel, 8-40 px, two placements of every id; 4 tilted 45 and 60 degrees;
 5 larger markers in a crowd; 6 the 640 x 480 layout where id 21 went missing, with the
-candidate tree from a transcription of OpenCV 4.11's detectMarkers (checked against it).
-About 100 s on 2 cores (--quick: fewer sides and placements, about 35 s).
+candidate tree from a transcription of OpenCV 4.11's detectMarkers (checked against it);
+7 ``detect_aruco`` with a camera model's prediction (``dltlab check``'s path: upscaled
+crops around the predicted markers), 6-16 px, square-on and at 60 degrees, every id once.
+About 450 s on 2 cores (--quick: fewer sides and placements, about 170 s).
 
     python benchmarks/aruco_min_size.py [--quick] [--seed 0]
 
 The figures are in the README (ArUco markers); the run prints them.
 
 The last line is ``min_marker_side_px=S``: S_all for the settings dltlab uses,
-fronto-parallel markers, alone; the lines before it give the 60-degree figure and the
-figures with OpenCV's own 4 px per cell (the setting before this benchmark).
+fronto-parallel markers, alone, without a prediction; the lines before it give the
+60-degree figure, the figures with OpenCV's own 4 px per cell (the setting before this
+benchmark), and ``predicted_min_marker_side_px`` (section 7, the path of ``dltlab check``).
 """
 
 import argparse

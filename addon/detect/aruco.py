@@ -75,8 +75,9 @@ SECOND_PASS_SIDE_PX = 48        # a predicted crop is upscaled until the marker'
 MAX_UPSCALE = 6
 SECOND_PASS_PERIMETER = (0.5, 2.0)  # candidates' perimeters, of the predicted marker's
 # the black square's narrowest image width from which every id is read when a camera predicts
-# it (benchmarks/aruco_min_size.py, section 7: 12 px square-on, 10 px at 60 degrees); a missed
-# marker predicted narrower (the inscribed circle's minor axis) is excluded as too small
+# it: benchmarks/aruco_min_size.py, section 7, measures 11 px square-on and 10 px at 60 degrees
+# (12 px square-on in its --quick run, one marker of 250 missed at 11); a missed marker
+# predicted narrower (its inscribed circle's minor axis) is excluded as too small
 MIN_DECODED_SIDE_PX = 12.0
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 

@@ -134,7 +134,12 @@ SCHEMA = {
             "required": ["engine", "samples", "seed"],
             "properties": {
                 "engine": {"enum": list(ENGINES)},
-                "samples": {"type": "integer", "minimum": 1, "maximum": 65536},
+                "samples": {"type": "integer", "minimum": 1, "maximum": 65536,
+                            "description": "Cycles' samples per pixel; with adaptive sampling, the most"},
+                "adaptive_threshold": {"type": "number", "minimum": 0, "maximum": 1,
+                                       "description": "Cycles' adaptive-sampling noise threshold; 0: off (default)"},
+                "min_samples": {"type": "integer", "minimum": 0, "maximum": 65536,
+                                "description": "adaptive sampling's least samples per pixel (0: Cycles chooses)"},
                 "seed": {"type": "integer", "minimum": 0},
                 "threads": {"type": "integer", "minimum": 0},
             },
@@ -183,7 +188,7 @@ class Scene:
     points: np.ndarray            # (N, 3) ground
     point_normals: list           # per point: None or (3,) array
     engine: str
-    samples: int
+    samples: int                  # with adaptive sampling, the most
     seed: int
     threads: int
     origin: np.ndarray            # (3,) local origin
@@ -195,6 +200,8 @@ class Scene:
     detection_rms_px: float
     boards: list = field(default_factory=list)   # ChArUco boards, laid out (``boards.layout``)
     planar: bool = False                          # all targets on one plane (a single board)
+    adaptive_threshold: float = 0.0               # Cycles' adaptive sampling: noise threshold, 0 = off
+    min_samples: int = 0                          # ... and its least samples per pixel (0: Cycles chooses)
     raw: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -273,6 +280,7 @@ def validate(data, source="scene"):
         dictionary=tg.get("dictionary", DEFAULT_DICTIONARY), ids=ids, points=pts,
         point_normals=point_normals, boards=board_list, planar=planar,
         engine=rd["engine"], samples=rd["samples"], seed=rd["seed"], threads=rd.get("threads", 0),
+        adaptive_threshold=float(rd.get("adaptive_threshold", 0.0)), min_samples=int(rd.get("min_samples", 0)),
         origin=origin, approx_angle_deg=float(ap.get("angle_deg", DEFAULT_APPROX_ANGLE_DEG)),
         approx_position=float(ap.get("position", DEFAULT_APPROX_POSITION_FRACTION
                                      * float(np.linalg.norm(eop.centre - pts.mean(0))))),

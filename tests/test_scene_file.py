@@ -54,6 +54,9 @@ BAD = {
     "unknown engine": (lambda d: d["render"].update(engine="LUXCORE"), "render.engine"),
     "duplicate ids": (lambda d: d["targets"]["points"][1].update(id=1), "duplicate id"),
     "negative samples": (lambda d: d["render"].update(samples=-3), "render.samples"),
+    "negative adaptive threshold": (lambda d: d["render"].update(adaptive_threshold=-0.01),
+                                    "render.adaptive_threshold"),
+    "fractional min samples": (lambda d: d["render"].update(min_samples=2.5), "render.min_samples"),
     "skew without Cycles": (lambda d: (d["camera"].update(alpha_rad=0.001),
                                        d["render"].update(engine="BLENDER_WORKBENCH")), "which only CYCLES renders"),
 }
@@ -92,3 +95,11 @@ def test_visible_counts_what_the_camera_sees():
     sc = scene_mod.validate(copy.deepcopy(SEED), "s")
     assert scene_mod.visible(sc).all()
     assert not scene_mod.visible(sc, eop=Eop.from_degrees(1000, 1000, 2000, 180, 0, 0)).any()
+
+
+def test_adaptive_sampling_settings_are_read_and_off_by_default():
+    sc = scene_mod.validate(_mutate(lambda d: None), "s.json")
+    assert (sc.adaptive_threshold, sc.min_samples) == (0.0, 0)
+    sc = scene_mod.validate(_mutate(lambda d: d["render"].update(samples=64, adaptive_threshold=0.01,
+                                                                  min_samples=4)), "s.json")
+    assert (sc.samples, sc.adaptive_threshold, sc.min_samples) == (64, 0.01, 4)

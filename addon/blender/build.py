@@ -26,7 +26,7 @@ def apply_scene(sc, scene, cam=None):
     bpy.context.view_layer.update()
     targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1])
     camera.clip_to(cam, sc.points - sc.origin)
-    render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads)
+    render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads, sc.adaptive_threshold, sc.min_samples)
     bpy.context.view_layer.update()
     return cam
 

@@ -35,7 +35,11 @@ PIXEL_FILTER_WIDTH = 1.5  # Cycles' default Blackman-Harris width, in pixels
 WORKBENCH_AA = "32"       # Workbench's anti-aliasing samples
 
 
-def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
+def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0, adaptive_threshold=0.0, min_samples=0):
+    """Set the render up for a check: see the module docstring. ``samples`` is Cycles'
+    samples per pixel, the most of them when ``adaptive_threshold`` > 0 turns Cycles'
+    adaptive sampling on (stop a pixel once its noise estimate is below the threshold, after
+    at least ``min_samples``; 0 lets Cycles choose)."""
     r = scene.render
     r.engine = engine
     r.film_transparent = False
@@ -70,7 +74,10 @@ def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0):
         c.seed = seed
         c.use_animated_seed = False
         c.use_denoising = False
-        c.use_adaptive_sampling = False
+        c.use_adaptive_sampling = adaptive_threshold > 0
+        if adaptive_threshold > 0:
+            c.adaptive_threshold = adaptive_threshold
+            c.adaptive_min_samples = min_samples
         c.max_bounces = 0
         c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = c.volume_bounces = 0
         c.transparent_max_bounces = 0

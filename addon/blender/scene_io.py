@@ -91,6 +91,9 @@ def _scene_dict(scene, base, cam, origin, targets):
               else int(base.get("render", {}).get("samples", 1)), "seed": int(scene.cycles.seed)}
     if "threads" in base.get("render", {}):
         render["threads"] = base["render"]["threads"]
+    if engine == "CYCLES" and scene.cycles.use_adaptive_sampling:
+        render["adaptive_threshold"] = float(scene.cycles.adaptive_threshold)
+        render["min_samples"] = int(scene.cycles.adaptive_min_samples)
     out = {"name": base.get("name", scene.name or "blender-scene")}
     if "description" in base:
         out["description"] = base["description"]

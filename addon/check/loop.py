@@ -35,17 +35,17 @@ def _log(progress, msg):
         print(f"[dltlab check] {msg}", file=sys.stderr, flush=True)
 
 
-def with_render_overrides(sc, engine=None, samples=None):
-    """``sc`` with the command line's --engine/--samples, validated again."""
-    if not (engine or samples):
+def with_render_overrides(sc, engine=None, samples=None, adaptive_threshold=None):
+    """``sc`` with the command line's --engine/--samples/--adaptive-threshold, validated again."""
+    if not (engine or samples) and adaptive_threshold is None:
         return sc
-    data = dict(sc.raw, render={**sc.raw["render"], **({"engine": engine} if engine else {}),
-                                **({"samples": samples} if samples else {})})
+    over = {"engine": engine, "samples": samples or None, "adaptive_threshold": adaptive_threshold}
+    data = dict(sc.raw, render={**sc.raw["render"], **{k: v for k, v in over.items() if v is not None}})
     return scene_file.validate(data, sc.name)
 
 
 def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, scene_obj=None,
-              engine=None, samples=None):
+              engine=None, samples=None, adaptive_threshold=None):
     """Run the whole loop in a fresh Blender scene; returns the report dict
     (``report["pass"]``). Raises InputError for bad input, SetupError for a broken
     environment."""
@@ -55,11 +55,11 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
     if scene_obj is None:
         scene_obj = scene_file.load(scene_path) if scene_path else scene_file.validate(
             scene_file.seed_scene_dict("exp1"), "built-in scene seed-exp1")
-    sc = with_render_overrides(scene_obj, engine, samples)
+    sc = with_render_overrides(scene_obj, engine, samples, adaptive_threshold)
     if sc.planar:
         raise InputError(f"{sc.name}: {PLANAR_REFUSAL}")
     _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
-                   f"{sc.width_px}x{sc.height_px} px, {sc.engine} {sc.samples} samples")
+                   f"{sc.width_px}x{sc.height_px} px, {sc.engine} {report.render_text(report.render_settings(sc))}")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
     bscene, cam = build.fresh_scene(sc)
     steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0)

@@ -49,7 +49,7 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
         "scene": sc.name, "scene_file": str(scene_path) if scene_path else None,
         "pass": not fails, "failures": fails, "camera_model": model,
         "observations": "true projections (noise-free)" if noise_free else "detections",
-        "render": {"engine": sc.engine, "samples": sc.samples, "seed": sc.seed},
+        "render": render_settings(sc),
         "targets": {"declared": len(sc.ids), "detected": len(det.ids), "used": len(det.ids),
                     "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous,
                     "excluded": [{"id": i, "reason": why} for i, why in det.excluded.items()],
@@ -67,11 +67,25 @@ def timing(total_s, render_s):
     return {"total": total_s, "render": render_s, "outside_render": total_s - render_s}
 
 
+def render_settings(sc):
+    """The report's ``render`` block: the settings the render used."""
+    return {"engine": sc.engine, "samples": sc.samples, "seed": sc.seed,
+            "adaptive_threshold": sc.adaptive_threshold, "min_samples": sc.min_samples}
+
+
+def render_text(r):
+    """'16 samples', or 'adaptive sampling, 4-64 samples, threshold 0.01' (Cycles only)."""
+    if r.get("adaptive_threshold", 0) > 0 and r["engine"] == "CYCLES":
+        low = r.get("min_samples") or "auto"
+        return f"adaptive sampling, {low}-{r['samples']} samples, threshold {r['adaptive_threshold']:g}"
+    return f"{r['samples']} samples"
+
+
 def markdown(rep):
     lines = [f"# dltlab check: {rep['scene']}", "",
              "**PASS**" if rep["pass"] else f"**FAIL**: {'; '.join(rep['failures'])}", "",
              f"Camera model in Blender: {rep['camera_model']}; engine {rep['render']['engine']}, "
-             f"{rep['render']['samples']} samples; observations: {rep['observations']}.", "",
+             f"{render_text(rep['render'])}; observations: {rep['observations']}.", "",
              f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
              f"used {rep['targets']['used']}; missing {rep['targets']['missing']}, duplicated "
              f"{rep['targets']['duplicated']}, ambiguous {rep['targets']['ambiguous']}.", "",

@@ -9,8 +9,10 @@ def cmd_check(args):
 
     if args.samples is not None and args.samples < 1:
         raise InputError(f"--samples must be >= 1; got {args.samples}")
+    if args.adaptive_threshold is not None and not 0 <= args.adaptive_threshold <= 1:
+        raise InputError(f"--adaptive-threshold must be in [0, 1] (0: off); got {args.adaptive_threshold}")
     rep = loop.run_check(args.scene, args.out, noise_free=args.noise_free, progress=True,
-                         engine=args.engine, samples=args.samples)
+                         engine=args.engine, samples=args.samples, adaptive_threshold=args.adaptive_threshold)
     if args.json:
         emit(rep)
     else:

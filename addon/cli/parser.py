@@ -56,7 +56,10 @@ def build_parser():
     c.add_argument("--noise-free", action="store_true",
                    help="use the true projections of Blender's camera instead of rendering")
     c.add_argument("--engine", choices=ENGINES, help="override the scene's engine")
-    c.add_argument("--samples", type=int, help="override the scene's sample count")
+    c.add_argument("--samples", type=int,
+                   help="override the scene's sample count (with adaptive sampling, the most)")
+    c.add_argument("--adaptive-threshold", type=float, metavar="T",
+                   help="override the scene's Cycles adaptive-sampling noise threshold (0: off)")
     c.set_defaults(func=cmd_check)
 
     ds = sub.add_parser("dataset", help="render a synthetic dataset with exact ground truth "

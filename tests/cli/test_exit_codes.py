@@ -111,3 +111,23 @@ def test_json_before_verify_is_kept(tmp_path):
     assert p.returncode == 1 and json.loads(p.stdout)["ok"] is False
     p = run("dataset", "verify", tmp_path, "--json")
     assert p.returncode == 1 and json.loads(p.stdout)["ok"] is False
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--samples", "0"], "--samples must be >= 1; got 0"),
+    (["--adaptive-threshold", "2"], "--adaptive-threshold must be in [0, 1] (0: off); got 2.0"),
+])
+def test_render_overrides_out_of_range_are_exit_2_with_one_line(tmp_path, args, words):
+    r = run("check", "--scene", SMALL, "--out", tmp_path / "out", *args)
+    assert r.returncode == 2
+    assert r.stderr.strip().endswith(words) and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_noise_free_check_reports_its_render_settings(tmp_path):
+    r = run("check", "--scene", SMALL, "--out", tmp_path, "--noise-free", "--samples", "32",
+            "--adaptive-threshold", "0.01", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["render"] == {"engine": "CYCLES", "samples": 32, "seed": 0,
+                                              "adaptive_threshold": 0.01, "min_samples": 0}
+    assert "adaptive sampling, auto-32 samples, threshold 0.01" in (tmp_path / "report.md").read_text()

@@ -171,3 +171,16 @@ def test_cancelling_a_check_mid_way_leaves_nothing(scene, tmp_path):
     assert list(tmp_path.glob(".dltlab-partial-*/render.png"))
     steps.close()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_saved_scene_keeps_adaptive_sampling(scene):
+    from dltlab.blender import scene_io
+
+    assert bpy.ops.dltlab.load_scene(filepath=str(SMALL)) == {"FINISHED"}
+    assert "adaptive_threshold" not in scene_io.scene_dict_from_blender(scene)["render"]
+    scene.render.engine = "CYCLES"
+    scene.cycles.use_adaptive_sampling = True
+    scene.cycles.adaptive_threshold = 0.02
+    scene.cycles.adaptive_min_samples = 8
+    r = scene_io.scene_dict_from_blender(scene)["render"]
+    assert r["min_samples"] == 8 and abs(r["adaptive_threshold"] - 0.02) < 1e-6

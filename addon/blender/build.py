@@ -13,18 +13,19 @@ def fresh_scene(sc):
     with render.stdout_to_stderr():
         bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
-    return scene, apply_scene(sc, scene)
+    return scene, apply_scene(sc, scene, pack=False)
 
 
-def apply_scene(sc, scene, cam=None):
+def apply_scene(sc, scene, cam=None, pack=True):
     """Put ``sc`` into ``scene``: its camera (``cam``, or a new one made the scene's camera),
-    targets and render settings. Returns the camera object."""
+    targets and render settings. Returns the camera object. ``pack``: pack the target
+    textures into the .blend (the add-on's scenes are saved; a fresh scene is not)."""
     if cam is None:
         cam = camera.new_camera(scene)
     scene.camera = cam
     camera.place(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin, sc.camera_model)
     bpy.context.view_layer.update()
-    targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1])
+    targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1], pack)
     camera.clip_to(cam, sc.points - sc.origin)
     render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads, sc.adaptive_threshold, sc.min_samples)
     bpy.context.view_layer.update()

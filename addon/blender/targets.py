@@ -92,27 +92,30 @@ def marker_image_array(dictionary, marker_id, cell_px=MARKER_CELL_PX):
     return img.astype(np.float32) / 255.0, cells
 
 
-def _packed_image(name, arr):
-    """A grey float image (rows top to bottom) as a packed, non-colour Blender image."""
+def _packed_image(name, arr, pack=True):
+    """A grey float image (rows top to bottom) as a non-colour Blender image, packed into the
+    .blend file where ``pack`` (the add-on's scenes are saved; a render from the command line
+    is not, and packing 120 marker textures took half a second: the render is the same)."""
     h, w = arr.shape
     img = bpy.data.images.new(name, w, h, alpha=False, float_buffer=True)
     img.colorspace_settings.name = "Non-Color"
     rgba = np.ones((h, w, 4), np.float32)
     rgba[..., :3] = arr[::-1, :, None]  # Blender's pixel rows run bottom to top
     img.pixels.foreach_set(rgba.ravel())
-    img.pack()
+    if pack:
+        img.pack()
     return img
 
 
-def _marker_image(dictionary, marker_id):
+def _marker_image(dictionary, marker_id, pack=True):
     arr, cells = marker_image_array(dictionary, marker_id)
-    return _packed_image(f"aruco {marker_id}", arr), cells
+    return _packed_image(f"aruco {marker_id}", arr, pack), cells
 
 
-def _board_object(b, dictionary, origin, k):
+def _board_object(b, dictionary, origin, k, pack=True):
     """A ChArUco board as a textured, emissive quad in its pose (``boards``)."""
     arr, margin = boards.board_image(b, dictionary, boards.RASTER_PX_PER_SQUARE)
-    img = _packed_image(f"charuco {k}", arr)
+    img = _packed_image(f"charuco {k}", arr, pack)
     x1, y1 = b["squares_x"] * b["square"] + margin, b["squares_y"] * b["square"] + margin
     corners = [(-margin, -margin), (x1, -margin), (x1, y1), (-margin, y1)]
     verts = boards.to_ground(b, corners) - origin
@@ -128,14 +131,15 @@ def _board_object(b, dictionary, origin, k):
     return obj
 
 
-def build(scene, sc, cam_up_ground):
-    """Create the scene's targets (local coordinates = ground - sc.origin). Returns objects."""
+def build(scene, sc, cam_up_ground, pack=True):
+    """Create the scene's targets (local coordinates = ground - sc.origin). Returns objects.
+    ``pack``: pack their textures into the .blend file (``_packed_image``)."""
     col = _collection(scene)
     clear(scene)
     objs = []
     if sc.target_kind == "charuco":
         for k, b in enumerate(sc.boards):
-            obj = _board_object(b, sc.dictionary, sc.origin, k)
+            obj = _board_object(b, sc.dictionary, sc.origin, k, pack)
             col.objects.link(obj)
             objs.append(obj)
         return objs
@@ -148,7 +152,7 @@ def build(scene, sc, cam_up_ground):
             obj = bpy.data.objects.new(f"target {pid}", mesh)
             scale = sc.target_size
         else:
-            img, cells = _marker_image(sc.dictionary, pid)
+            img, cells = _marker_image(sc.dictionary, pid, pack)
             m = _square_mesh(f"marker {pid}")
             m.materials.append(_emission_material(f"marker {pid}", img))
             obj = bpy.data.objects.new(f"target {pid}", m)

@@ -36,8 +36,12 @@ What masking leaves, with quiet zones that touch (markers 1.3 sides apart), is a
 hundredths of a pixel, up to 0.1-0.2 px on some markers (README, ArUco markers).
 """
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from .align import align_homography, apply
@@ -58,7 +62,7 @@ EDGE_BENT_FACTOR = 2.5
 EDGE_REACH_CELLS = 0.6     # profile half-length: inside the border cell and the quiet zone
 PROFILE_STEP_PX = 0.05     # sampling step along a profile
 TEMPLATE_CELL_PX = 8       # ECC template pixels per marker cell
-ECC_ITERATIONS = 30        # started from the edge-fitted corners ECC converges in a few steps
+ECC_ITERATIONS = 10        # started from the edge-fitted corners ECC converges in a few steps (benchmarks/accuracy.py)
 ECC_EPS = 1e-6
 ECC_MAX_SHIFT = 0.1        # of the marker's diagonal: a centre further from the corners' is refused
 NESTED_CANDIDATE_DIST = 0.25  # of the marker's diagonal: candidates of one id closer than this are one marker
@@ -109,36 +113,51 @@ def grown(corners, cells, extra_cells):
 
 def neighbours(quads, cells, shape):
     """For each marker: (why it is excluded, or None; the neighbours to mask in its ECC
-    window, whether or not it is excluded). A neighbour's black square that reaches this marker's edge profiles (its
-    white quiet zone looks like this marker's own there), or a frame edge that cuts its
-    quiet zone, excludes it: its corners would be biased. A neighbour, quiet zone included, that
-    reaches only the window's outer ring is masked out of the alignment."""
+    window, whether or not it is excluded). A neighbour's black square that reaches this
+    marker's edge profiles (its white quiet zone looks like this marker's own there), a
+    neighbour's quiet zone that overlaps its square (one hides part of the other), or a
+    frame edge that cuts its quiet zone, excludes it: its corners would be biased. A
+    neighbour, quiet zone included, that reaches only the window's outer ring is masked
+    out of the alignment. Only pairs whose windows' bounding circles meet are tested."""
     H, W = shape
-    zones = {j: grown(q, cells, 2 * QUIET_ZONE_CELLS) for j, q in quads.items()}
+    ids = list(quads)
+    zones = {j: grown(quads[j], cells, 2 * QUIET_ZONE_CELLS) for j in ids}
+    blurred = {j: grown(quads[j], cells, BLUR_CELLS) for j in ids}
+    wins = {j: grown(quads[j], cells, WINDOW_EXTRA_CELLS) for j in ids}
+    centres = np.array([quads[j].mean(axis=0) for j in ids]).reshape(-1, 2)
+    reach = np.array([np.linalg.norm(wins[j] - c, axis=1).max() for j, c in zip(ids, centres)])
+    near = {j: [] for j in ids}
+    if len(ids) > 1:
+        for a, b in cKDTree(centres).query_pairs(float(2 * reach.max())):
+            if np.linalg.norm(centres[a] - centres[b]) <= reach[a] + reach[b]:
+                near[ids[a]].append(ids[b])
+                near[ids[b]].append(ids[a])
     out = {}
-    for i, q in quads.items():
-        win = grown(q, cells, WINDOW_EXTRA_CELLS)
-        mask = [zones[j] for j in quads if j != i and convex_overlap(win, zones[j])]
+    for i in ids:
+        q = quads[i]
+        others = sorted(near[i], key=ids.index)
+        mask = [zones[j] for j in others if convex_overlap(wins[i], zones[j])]
         z = zones[i]    # the window's outer ring is black background, as the frame's outside reads
         if z.min() < 0 or z[:, 0].max() > W - 1 or z[:, 1].max() > H - 1:
             out[i] = ("its quiet zone is cut by the frame edge", mask)
             continue
         edge_zone = grown(q, cells, 2 * EDGE_REACH_CELLS)
-        square = grown(q, cells, BLUR_CELLS)
-        hit = [j for j in quads if j != i and convex_overlap(edge_zone, grown(quads[j], cells, BLUR_CELLS))]
+        hit = [j for j in others if convex_overlap(edge_zone, blurred[j])]
         # two images closer than their quiet zones: one marker hides part of the other (at
         # another depth), or the layout has no quiet zone there; either way both are off
-        over = [j for j in quads if j != i and convex_overlap(square, zones[j])]
+        over = [j for j in others if convex_overlap(blurred[i], zones[j])]
         why = (f"marker {hit[0]} overlaps its edges" if hit else
                f"marker {over[0]}'s quiet zone overlaps its square (one hides part of the other)" if over else None)
         out[i] = (why, mask)
     return out
 
 
-def neighbour_mask(shape, zones):
-    """An image mask (uint8, 255 valid) with the zones (each (4, 2)) and a blur margin off."""
+def neighbour_mask(shape, zones, offset=(0, 0)):
+    """A mask (uint8, 255 valid) of ``shape`` with the zones (each (4, 2), image pixels) and a
+    blur margin off; its pixel (0, 0) is the image's pixel ``offset`` (x, y)."""
     mask = np.full(shape, 255, np.uint8)
     for z in zones:
+        z = z - np.asarray(offset, float)
         c = z.mean(axis=0)
         d = z - c
         z = c + d * (1 + MASK_MARGIN_PX / np.linalg.norm(d, axis=1, keepdims=True))
@@ -350,6 +369,14 @@ def _first_prediction(model, corners, found, index):
     return pred if pred is not None else model.predict([], np.zeros((0, 2)))
 
 
+def _align_marker(img, d, cells, i, start, zones):
+    """One marker's centre by ``marker_centre_ecc``, its neighbours' ``zones`` masked out."""
+    def mask(box):
+        x0, y0, x1, y1 = box
+        return neighbour_mask((y1 - y0, x1 - x0), zones, (x0, y0))
+    return marker_centre_ecc(img, d, i, start, cells, mask if zones else None)
+
+
 def _near_prediction(corners, found, pred, index):
     """The candidates whose centre lies within the prediction's reach of their id's
     predicted centre (its error bound and half the marker's side), and the ids of those
@@ -472,7 +499,7 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     bent = {i: b for i, b in bent.items() if b is not None}
     bent_median = float(np.median(list(bent.values()))) if bent else 0.0
     bent_limit = max(EDGE_BENT_FACTOR * bent_median, EDGE_MAX_RMS_PX)
-    fallback, masked = [], []
+    fallback, masked, jobs = [], [], []
     for i in chosen:
         if i in det.excluded:
             continue
@@ -482,10 +509,13 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
                                f"markers {bent_median:.3f}): a neighbour or something in front reaches them")
             continue
         zones = masks[i][1]
-        mask = neighbour_mask(img.shape, zones) if zones else None
         if zones:
             masked.append(i)
-        centre = marker_centre_ecc(img, d, i, start, cells, mask)
+        jobs.append((i, start, zones))
+    # the alignments are independent, and OpenCV releases the GIL while it aligns
+    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+        centres = list(pool.map(lambda job: _align_marker(img, d, cells, *job), jobs))
+    for (i, start, _), centre in zip(jobs, centres):
         if centre is None:
             centre = centre_from_diagonals(start)
             fallback.append(i)

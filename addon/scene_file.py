@@ -32,6 +32,14 @@ CAMERA_MODELS = ("auto", "native", "custom")
 CUSTOM_CAMERA_ENGINE = "CYCLES"     # the only engine that runs Blender's custom (OSL) camera
 DEFAULT_DICTIONARY = "DICT_4X4_250"
 # Defaults of the optional blocks (README, "Scene files").
+# The render's sampling when a scene gives neither samples nor a threshold: Cycles' adaptive
+# sampling, the fastest setting that benchmarks/render_efficiency.py finds as accurate as 64
+# fixed samples on every shipped scene (README, "Render settings"; a threshold of 0.01 with at
+# most 64 samples was faster but less accurate on seed-exp1's discs).
+DEFAULT_SAMPLES = 128
+DEFAULT_ADAPTIVE_THRESHOLD = 0.005
+DEFAULT_MIN_SAMPLES = 4
+DEFAULT_FIXED_SAMPLES = 16          # adaptive sampling turned off (threshold 0) and no samples given
 DEFAULT_APPROX_ANGLE_DEG = 0.5      # approximate orientation: each angle off by this much
 DEFAULT_APPROX_POSITION_FRACTION = 0.01  # ... and the centre by this share of the object distance
 DEFAULT_SIGMA_FACTOR = 4.0          # pass: every |error| <= this many predicted sigmas
@@ -131,7 +139,7 @@ SCHEMA = {
         "render": {
             "type": "object",
             "additionalProperties": False,
-            "required": ["engine", "samples", "seed"],
+            "required": ["engine", "seed"],
             "properties": {
                 "engine": {"enum": list(ENGINES)},
                 "samples": {"type": "integer", "minimum": 1, "maximum": 65536,
@@ -279,8 +287,7 @@ def validate(data, source="scene"):
         target_normal=normal if normal == "camera" else np.array(normal, float),
         dictionary=tg.get("dictionary", DEFAULT_DICTIONARY), ids=ids, points=pts,
         point_normals=point_normals, boards=board_list, planar=planar,
-        engine=rd["engine"], samples=rd["samples"], seed=rd["seed"], threads=rd.get("threads", 0),
-        adaptive_threshold=float(rd.get("adaptive_threshold", 0.0)), min_samples=int(rd.get("min_samples", 0)),
+        engine=rd["engine"], seed=rd["seed"], threads=rd.get("threads", 0), **sampling(rd),
         origin=origin, approx_angle_deg=float(ap.get("angle_deg", DEFAULT_APPROX_ANGLE_DEG)),
         approx_position=float(ap.get("position", DEFAULT_APPROX_POSITION_FRACTION
                                      * float(np.linalg.norm(eop.centre - pts.mean(0))))),
@@ -356,7 +363,23 @@ def dumps(data):
     return json.dumps(data, indent=2, allow_nan=False) + "\n"
 
 
-def seed_scene_dict(experiment="exp1", engine="CYCLES", samples=16):
+def sampling(rd) -> dict:
+    """samples, adaptive_threshold and min_samples from a render block. Neither samples nor
+    a threshold given: the defaults (adaptive sampling, DEFAULT_*); samples alone: that many
+    fixed samples per pixel (what a sample count meant before adaptive sampling); a
+    threshold: adaptive sampling, samples the most (default DEFAULT_SAMPLES); threshold 0
+    alone: DEFAULT_FIXED_SAMPLES fixed."""
+    if "samples" in rd and "adaptive_threshold" not in rd:
+        return {"samples": rd["samples"], "adaptive_threshold": 0.0, "min_samples": int(rd.get("min_samples", 0))}
+    threshold = float(rd.get("adaptive_threshold", DEFAULT_ADAPTIVE_THRESHOLD))
+    if threshold == 0:
+        return {"samples": int(rd.get("samples", DEFAULT_FIXED_SAMPLES)), "adaptive_threshold": 0.0,
+                "min_samples": int(rd.get("min_samples", 0))}
+    return {"samples": int(rd.get("samples", DEFAULT_SAMPLES)), "adaptive_threshold": threshold,
+            "min_samples": int(rd.get("min_samples", DEFAULT_MIN_SAMPLES if threshold > 0 else 0))}
+
+
+def seed_scene_dict(experiment="exp1", engine="CYCLES", samples=None):
     """The seed's experiment as a scene dict (the built-in default scene is 'exp1')."""
     from .core.slides import printed
 
@@ -371,6 +394,6 @@ def seed_scene_dict(experiment="exp1", engine="CYCLES", samples=16):
                    "width_px": 2600, "height_px": 2600, "pixel_pitch_mm": 0.1},
         "targets": {"kind": "disc", "size": 12.0, "normal": "camera",
                     "points": [{"id": k + 1, "X": X, "Y": Y, "Z": Z} for k, (X, Y, Z) in enumerate(printed.POINTS)]},
-        "render": {"engine": engine, "samples": samples, "seed": 0},
+        "render": {"engine": engine, **({"samples": samples} if samples else {}), "seed": 0},
         "origin": [1000.0, 1000.0, 100.0],
     }

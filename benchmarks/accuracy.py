@@ -6,7 +6,12 @@ error/sigma; then the noise-free loop (true projections instead of detections: t
 largest relative error, which shows the mapping exact); then the default scene's speed
 through the command itself (wall time, render call, the share outside the render).
 
-    python benchmarks/accuracy.py [--quick]     (--quick: 16 samples and Cycles only)
+    python benchmarks/accuracy.py [--quick]     (--quick: the default settings, Cycles only)
+
+The sampling is each scene's own (the shipped scenes give none: the defaults, Cycles'
+adaptive sampling, ``scene_file.DEFAULT_*``), then fixed 16 and 64 samples and Workbench.
+``render_s`` and ``outside_s`` are the check's own ``timing_s``: the render call, and the
+rest of the run (scene build, detection, estimation, report, overlay).
 """
 
 import argparse
@@ -18,7 +23,7 @@ import time
 from pathlib import Path
 
 from dltlab import scene_file
-from dltlab.check import loop
+from dltlab.check import loop, report
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["seed-exp1", "seed-exp2", "closerange-aruco", "skew-camera"]
@@ -34,8 +39,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
-    configs = [("CYCLES", 16)] if a.quick else [("CYCLES", 16), ("CYCLES", 64), ("BLENDER_WORKBENCH", 1)]
-    print(f"{'scene':<18} {'engine':<18} {'samples':>7} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10}  pass")
+    # None: the scene's own settings (the shipped scenes give none: the defaults, adaptive sampling)
+    configs = [("CYCLES", None)] if a.quick else [("CYCLES", None), ("CYCLES", 16), ("CYCLES", 64),
+                                                  ("BLENDER_WORKBENCH", 1)]
+    print(f"{'scene':<18} {'engine':<18} {'sampling':<42} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10} "
+          f"{'render_s':>8} {'outside_s':>9}  pass")
     details = []
     for name in SCENES:
         sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
@@ -45,9 +53,12 @@ def main(argv=None):
                 continue
             rep = run(name, engine, samples)
             t = rep["targets"]
-            print(f"{name:<18} {engine:<18} {samples:>7} {t['detected']:>4}/{t['declared']:<3} "
-                  f"{rep['detection_rms_px']:>10.4f} {rep['detection_max_px']:>10.4f}  {rep['pass']}")
-            details.append((name, engine, samples, rep))
+            how = report.render_text(rep["render"]) if engine == "CYCLES" else "32 AA samples"
+            ts = rep["timing_s"]
+            print(f"{name:<18} {engine:<18} {how:<42} {t['detected']:>4}/{t['declared']:<3} "
+                  f"{rep['detection_rms_px']:>10.4f} {rep['detection_max_px']:>10.4f} {ts['render']:8.2f} "
+                  f"{ts['outside_render']:9.2f}  {rep['pass']}")
+            details.append((name, engine, how, rep))
     print("\nparameter errors (recovered - Blender truth) and error/sigma")
     for name, engine, samples, rep in details:
         print(f"-- {name}, {engine} {samples}: " + ("PASS" if rep["pass"] else "FAIL " + "; ".join(rep["failures"])))

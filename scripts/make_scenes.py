@@ -40,7 +40,7 @@ def closerange_aruco():
                        "depth levels 0 to 0.75 m, seen from 3.2 m by a 1920x1280 camera with cx != cy.",
         "camera": cam,
         "targets": {"kind": "aruco", "size": 0.04, "normal": "camera", "dictionary": "DICT_4X4_250", "points": pts},
-        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "render": {"engine": "CYCLES", "seed": 0},
         "origin": [0.0, 0.0, 0.0],
     }
 
@@ -59,7 +59,7 @@ def skew_camera():
                    "X0": 5.0, "Y0": -8.0, "Z0": 150.0, "omega_deg": 6.0, "phi_deg": -4.0, "kappa_deg": 25.0,
                    "width_px": 1600, "height_px": 1200, "pixel_pitch_mm": 0.02},
         "targets": {"kind": "disc", "size": 1.2, "normal": "camera", "points": pts},
-        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "render": {"engine": "CYCLES", "seed": 0},
         "origin": [0.0, 0.0, 0.0],
     }
 
@@ -90,7 +90,7 @@ def charuco_pair():
                    "kappa_deg": k, "width_px": 1600, "height_px": 1200, "pixel_pitch_mm": 0.0045},
         "targets": {"kind": "charuco", "dictionary": "DICT_4X4_250",
                     "boards": [board_at([-0.17, 0.0, 0.0], 30.0), board_at([0.17, 0.0, 0.0], -30.0)]},
-        "render": {"engine": "CYCLES", "samples": 16, "seed": 0},
+        "render": {"engine": "CYCLES", "seed": 0},
         "origin": [0.0, 0.0, 0.0],
     }
 

@@ -97,9 +97,24 @@ def test_visible_counts_what_the_camera_sees():
     assert not scene_mod.visible(sc, eop=Eop.from_degrees(1000, 1000, 2000, 180, 0, 0)).any()
 
 
-def test_adaptive_sampling_settings_are_read_and_off_by_default():
-    sc = scene_mod.validate(_mutate(lambda d: None), "s.json")
-    assert (sc.adaptive_threshold, sc.min_samples) == (0.0, 0)
-    sc = scene_mod.validate(_mutate(lambda d: d["render"].update(samples=64, adaptive_threshold=0.01,
-                                                                  min_samples=4)), "s.json")
-    assert (sc.samples, sc.adaptive_threshold, sc.min_samples) == (64, 0.01, 4)
+SAMPLING = {
+    "nothing given: the defaults (adaptive)": ({}, (scene_mod.DEFAULT_SAMPLES, scene_mod.DEFAULT_ADAPTIVE_THRESHOLD,
+                                                    scene_mod.DEFAULT_MIN_SAMPLES)),
+    "samples alone: fixed, as before": ({"samples": 16}, (16, 0.0, 0)),
+    "threshold 0 alone: fixed 16": ({"adaptive_threshold": 0}, (scene_mod.DEFAULT_FIXED_SAMPLES, 0.0, 0)),
+    "threshold alone: the default most": ({"adaptive_threshold": 0.02}, (scene_mod.DEFAULT_SAMPLES, 0.02,
+                                                                        scene_mod.DEFAULT_MIN_SAMPLES)),
+    "all three": ({"samples": 512, "adaptive_threshold": 0.002, "min_samples": 8}, (512, 0.002, 8)),
+}
+
+
+@pytest.mark.parametrize("case", SAMPLING, ids=list(SAMPLING))
+def test_sampling_from_the_render_block(case):
+    given, expected = SAMPLING[case]
+
+    def fn(d):
+        for k in ("samples", "adaptive_threshold", "min_samples"):
+            d["render"].pop(k, None)
+        d["render"].update(given)
+    sc = scene_mod.validate(_mutate(fn), "s.json")
+    assert (sc.samples, sc.adaptive_threshold, sc.min_samples) == expected

@@ -149,7 +149,7 @@ class DLTLAB_OT_create_targets(_CameraOperator, bpy.types.Operator):
             data = {"name": base.get("name", scene.name or "blender-scene"),
                     "camera": scene_io.camera_dict(cam, base.get("camera")),
                     "targets": {"kind": s.target_kind, "size": s.target_size, "normal": "camera", "points": points},
-                    "render": base.get("render", {"engine": "CYCLES", "samples": 16, "seed": 0}),
+                    "render": base.get("render", {"engine": "CYCLES", "seed": 0}),
                     "origin": list(cam.dltlab.origin)}
             if s.target_kind == "aruco":
                 data["targets"]["dictionary"] = s.dictionary

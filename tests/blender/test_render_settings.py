@@ -1,5 +1,6 @@
-"""The scene file's render block reaches Cycles: adaptive sampling on when a threshold is
-given, off (fixed samples) by default (Save scene writing it back: tests/ui/test_addon.py)."""
+"""The scene file's render block reaches Cycles: adaptive sampling by default and with a
+threshold, fixed samples where a scene gives samples alone (Save scene writing it back:
+tests/ui/test_addon.py; the rules: tests/test_scene_file.py)."""
 
 import copy
 
@@ -13,10 +14,18 @@ def _scene(**render):
     return scene_file.validate(d, "seed-exp1")
 
 
-def test_fixed_samples_by_default():
+def test_samples_alone_are_fixed():
     bscene, _ = build.fresh_scene(_scene(samples=64))
     assert bscene.cycles.samples == 64
     assert not bscene.cycles.use_adaptive_sampling
+
+
+def test_the_default_is_adaptive():
+    bscene, _ = build.fresh_scene(_scene())
+    c = bscene.cycles
+    assert c.use_adaptive_sampling and c.samples == scene_file.DEFAULT_SAMPLES
+    assert c.adaptive_min_samples == scene_file.DEFAULT_MIN_SAMPLES
+    assert abs(c.adaptive_threshold - scene_file.DEFAULT_ADAPTIVE_THRESHOLD) < 1e-9
 
 
 def test_adaptive_sampling_from_the_scene_file():

@@ -129,5 +129,5 @@ def test_noise_free_check_reports_its_render_settings(tmp_path):
             "--adaptive-threshold", "0.01", "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["render"] == {"engine": "CYCLES", "samples": 32, "seed": 0,
-                                              "adaptive_threshold": 0.01, "min_samples": 0}
-    assert "adaptive sampling, auto-32 samples, threshold 0.01" in (tmp_path / "report.md").read_text()
+                                              "adaptive_threshold": 0.01, "min_samples": 4}
+    assert "adaptive sampling, 4-32 samples, threshold 0.01" in (tmp_path / "report.md").read_text()

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from ..scene_file import ENGINES, validate
+from ..scene_file import ENGINES, sampling, validate
 from .targets import COLLECTION
 
 
@@ -84,16 +84,34 @@ def scene_dict_from_blender(scene):
     return _scene_dict(scene, base, cam, origin, targets)
 
 
+def _sampling_dict(scene, engine, base_render):
+    """The render block's sampling keys: the scene file's own where Blender's settings are
+    still what they mean (a file that gave none keeps giving none, and so the defaults),
+    else the settings as Blender has them (its threshold is float32: 6 digits kept)."""
+    keys = ("samples", "adaptive_threshold", "min_samples")
+    own = {k: base_render[k] for k in keys if k in base_render}
+    if engine != "CYCLES":
+        return own
+    c = scene.cycles
+    now = {"samples": int(c.samples), "adaptive_threshold": float(f"{c.adaptive_threshold:.6g}")
+           if c.use_adaptive_sampling else 0.0, "min_samples": int(c.adaptive_min_samples)
+           if c.use_adaptive_sampling else 0}
+    meant = sampling(base_render)
+    if all(abs(now[k] - meant[k]) <= 1e-9 * max(1.0, abs(meant[k])) for k in keys):
+        return own
+    if now["adaptive_threshold"] == 0:
+        return {"samples": now["samples"]}
+    return now
+
+
 def _scene_dict(scene, base, cam, origin, targets):
     r = scene.render
     engine = r.engine if r.engine in ENGINES else "CYCLES"
-    render = {"engine": engine, "samples": int(scene.cycles.samples) if engine == "CYCLES"
-              else int(base.get("render", {}).get("samples", 1)), "seed": int(scene.cycles.seed)}
-    if "threads" in base.get("render", {}):
-        render["threads"] = base["render"]["threads"]
-    if engine == "CYCLES" and scene.cycles.use_adaptive_sampling:
-        render["adaptive_threshold"] = float(scene.cycles.adaptive_threshold)
-        render["min_samples"] = int(scene.cycles.adaptive_min_samples)
+    base_render = base.get("render", {})
+    render = {"engine": engine, "seed": int(scene.cycles.seed)}
+    render.update(_sampling_dict(scene, engine, base_render))
+    if "threads" in base_render:
+        render["threads"] = base_render["threads"]
     out = {"name": base.get("name", scene.name or "blender-scene")}
     if "description" in base:
         out["description"] = base["description"]

@@ -29,6 +29,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/accuracy.py
 	$(BIN)/python benchmarks/charuco_accuracy.py
 	$(BIN)/python benchmarks/detection_suite.py
+	$(BIN)/python benchmarks/aruco_crowd.py
+	$(BIN)/python benchmarks/render_efficiency.py
 
 tables: $(STAMP)
 	$(BIN)/dltlab tables

@@ -42,20 +42,20 @@ def main(argv=None):
     # None: the scene's own settings (the shipped scenes give none: the defaults, adaptive sampling)
     configs = [("CYCLES", None)] if a.quick else [("CYCLES", None), ("CYCLES", 16), ("CYCLES", 64),
                                                   ("BLENDER_WORKBENCH", 1)]
-    print(f"{'scene':<18} {'engine':<18} {'sampling':<42} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10} "
+    print(f"{'scene':<18} {'engine':<18} {'sampling':<50} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10} "
           f"{'render_s':>8} {'outside_s':>9}  pass")
     details = []
     for name in SCENES:
         sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
         for engine, samples in configs:
             if engine != "CYCLES" and sc.blender_camera == "custom":
-                print(f"{name:<18} {engine:<18} {'-':>7}   (alpha != 0 needs the custom OSL camera: Cycles only)")
+                print(f"{name:<18} {engine:<18} {'-':<50} (alpha != 0 needs the custom OSL camera: Cycles only)")
                 continue
             rep = run(name, engine, samples)
             t = rep["targets"]
             how = report.render_text(rep["render"]) if engine == "CYCLES" else "32 AA samples"
             ts = rep["timing_s"]
-            print(f"{name:<18} {engine:<18} {how:<42} {t['detected']:>4}/{t['declared']:<3} "
+            print(f"{name:<18} {engine:<18} {how:<50} {t['detected']:>4}/{t['declared']:<3} "
                   f"{rep['detection_rms_px']:>10.4f} {rep['detection_max_px']:>10.4f} {ts['render']:8.2f} "
                   f"{ts['outside_render']:9.2f}  {rep['pass']}")
             details.append((name, engine, how, rep))

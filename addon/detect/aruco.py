@@ -36,9 +36,6 @@ What masking leaves, with quiet zones that touch (markers 1.3 sides apart), is a
 hundredths of a pixel, up to 0.1-0.2 px on some markers (README, ArUco markers).
 """
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import cv2
 import numpy as np
 from scipy.spatial import cKDTree
@@ -512,10 +509,8 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
         if zones:
             masked.append(i)
         jobs.append((i, start, zones))
-    # the alignments are independent, and OpenCV releases the GIL while it aligns
-    with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
-        centres = list(pool.map(lambda job: _align_marker(img, d, cells, *job), jobs))
-    for (i, start, _), centre in zip(jobs, centres):
+    for i, start, zones in jobs:
+        centre = _align_marker(img, d, cells, i, start, zones)
         if centre is None:
             centre = centre_from_diagonals(start)
             fallback.append(i)

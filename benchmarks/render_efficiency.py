@@ -96,13 +96,8 @@ def check(sc, bscene, cam, tmp):
     Blender's camera as read back, and disc centres are corrected for eccentricity, as in
     the check."""
     from dltlab.check import loop
-    steps = loop.check_steps(sc, bscene, cam, Path(tmp) / "out")
-    while True:
-        try:
-            next(steps)
-        except StopIteration as done:
-            rep = done.value
-            return rep, rep["timing_s"]["render"]
+    rep = loop.finish(loop.check_steps(sc, bscene, cam, Path(tmp) / "out"))
+    return rep, rep["timing_s"]["render"]
 
 
 def summary(rep):

@@ -62,7 +62,12 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
                    f"{sc.width_px}x{sc.height_px} px, {sc.engine} {report.render_text(report.render_settings(sc))}")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
     bscene, cam = build.fresh_scene(sc)
-    steps = check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0)
+    return finish(check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0),
+                  progress)
+
+
+def finish(steps, progress=False):
+    """Run a ``check_steps`` generator to its end, logging its messages; returns the report."""
     while True:
         try:
             msg = next(steps)

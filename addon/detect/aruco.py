@@ -51,10 +51,11 @@ EDGE_SPAN = (0.1, 0.9)     # profiles along the middle 80 % of an edge: the corn
 PROFILES_PER_PX = 0.8      # one profile per pixel of that middle part
 MIN_PROFILES = 8
 # an edge's step positions off their fitted line (RMS) by more than EDGE_BENT_FACTOR times the
-# frame's median marker, and this, are bent by something else in the image: clean synthetic
-# edges give <= 0.006 px, edges a neighbour reaches 0.1-0.4 px; a 16-sample render's noise
-# about 0.04 px
-EDGE_MAX_RMS_PX = 0.02
+# frame's median marker, and more than EDGE_MAX_RMS_PX, are bent by something else in the image:
+# edges a neighbour reaches gave 0.10-0.37 px (synthetic, markers 1.3 sides apart); clean edges
+# on renders up to 0.062 px (16 samples) and 0.073 px (a random 64-marker field at the default
+# sampling, where a floor of 0.02 px excluded 17 good markers)
+EDGE_MAX_RMS_PX = 0.09
 EDGE_BENT_FACTOR = 2.5
 EDGE_REACH_CELLS = 0.6     # profile half-length: inside the border cell and the quiet zone
 PROFILE_STEP_PX = 0.05     # sampling step along a profile
@@ -118,6 +119,7 @@ def neighbours(quads, cells, shape):
     out of the alignment. Only pairs whose windows' bounding circles meet are tested."""
     H, W = shape
     ids = list(quads)
+    position = {j: k for k, j in enumerate(ids)}
     zones = {j: grown(quads[j], cells, 2 * QUIET_ZONE_CELLS) for j in ids}
     blurred = {j: grown(quads[j], cells, BLUR_CELLS) for j in ids}
     wins = {j: grown(quads[j], cells, WINDOW_EXTRA_CELLS) for j in ids}
@@ -132,7 +134,7 @@ def neighbours(quads, cells, shape):
     out = {}
     for i in ids:
         q = quads[i]
-        others = sorted(near[i], key=ids.index)
+        others = sorted(near[i], key=position.get)
         mask = [zones[j] for j in others if convex_overlap(wins[i], zones[j])]
         z = zones[i]    # the window's outer ring is black background, as the frame's outside reads
         if z.min() < 0 or z[:, 0].max() > W - 1 or z[:, 1].max() > H - 1:
@@ -261,15 +263,14 @@ def centre_from_diagonals(c):
     return p + t * r
 
 
-def _tile_crops(rejected, found_corners, shape):
+def _tile_crops(rejected, found_corners, shape, params):
     """Crops (x0, y0, x1, y1, scale, min_perimeter_px, max_perimeter_px, wanted) for a
     second pass without a camera model (``wanted`` None: any missing id is taken): around
     every candidate the first pass rejected, and overlapping tiles of about TILE_MARKERS
     marker sides (at least MIN_TILE_PX) over the whole frame, at the first pass's scale and
-    perimeter limits."""
+    perimeter limits (``params``, the first pass's detector parameters)."""
     H, W = shape
-    params = cv2.aruco.DetectorParameters()
-    limits = (MIN_MARKER_PERIMETER_RATE * max(H, W), params.maxMarkerPerimeterRate * max(H, W))
+    limits = (params.minMarkerPerimeterRate * max(H, W), params.maxMarkerPerimeterRate * max(H, W))
     boxes = []
     for cand in rejected or ():
         q = cand.reshape(4, 2)
@@ -447,7 +448,7 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     missing = expected - set(found)
     extra = []
     if missing:
-        crops = (_tile_crops(rejected, corners, img8.shape) if pred is None else
+        crops = (_tile_crops(rejected, corners, img8.shape, params) if pred is None else
                  _predicted_crops(pred, index, missing, img8.shape))
         extra = _second_pass(img8, d, params, crops, missing)
     for c, i in extra:
@@ -496,7 +497,7 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     bent = {i: b for i, b in bent.items() if b is not None}
     bent_median = float(np.median(list(bent.values()))) if bent else 0.0
     bent_limit = max(EDGE_BENT_FACTOR * bent_median, EDGE_MAX_RMS_PX)
-    fallback, masked, jobs = [], [], []
+    fallback, masked = [], []
     for i in chosen:
         if i in det.excluded:
             continue
@@ -508,8 +509,6 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
         zones = masks[i][1]
         if zones:
             masked.append(i)
-        jobs.append((i, start, zones))
-    for i, start, zones in jobs:
         centre = _align_marker(img, d, cells, i, start, zones)
         if centre is None:
             centre = centre_from_diagonals(start)

@@ -39,7 +39,8 @@ from .matching import GATE_SPACING_FACTOR, match_by_prediction, nearest_neighbou
 MAX_ROUNDS = 12             # refits at most; a field converges in 3-5
 COARSE_MIN_SAFE = 8         # fewer safe first matches than this: align coarsely first
 COARSE_PAIRS = 300          # target pairs tried by the coarse RANSAC
-COARSE_MAX_CANDIDATES = 30  # a target with more candidate blobs than this is not sampled
+COARSE_MAX_CANDIDATES = 60  # a target with more candidate blobs than this is not sampled (30 left none
+# to sample on a 186-disc field with the approximation off by 3 deg, 5 % and 2 % at once)
 COARSE_MAX_HYPOTHESES = 6000
 COARSE_MAX_SCALE = 0.25     # a similarity further from scale 1 than this is no rough camera
 COARSE_MAX_ROTATION = np.radians(15.0)

@@ -24,7 +24,18 @@ WRONG_PX from its target's true projection. The last line is
 images merely apart), and how many of those were matched: the crowded part of each field,
 which the clearance rule leaves out of F.
 
-    python benchmarks/detection_suite.py [--fields 30] [--seed 0] [--samples 16]
+After those fields come ``--occluded`` fields whose targets hide each other
+(``make_occluded_field``): markers or discs on a grid laid out on the ground, on 3-5
+levels, seen 20-60 degrees oblique, half of them with the approximation off by the full
+tolerance on all three errors at once. ``hidden`` counts the targets a nearer one's image
+overlaps (from the true camera), and ``m_hidden`` how many of those were matched anyway
+(a partly hidden target's centre is biased: the goal is 0); ``front`` counts the targets
+that hide part of one behind them and are not hidden themselves, ``m_front`` how many of
+those were matched (their windows masked). ``rms_px`` is the matched targets' RMS error
+against the truth (for discs against their image ellipse's centre: the eccentricity is
+corrected later, by the check's analysis).
+
+    python benchmarks/detection_suite.py [--fields 30] [--occluded 10] [--seed 0] [--samples 16]
 """
 
 import argparse
@@ -131,6 +142,96 @@ def make_field(rng, index, samples):
     return data, desc
 
 
+OCCLUDED_KINDS = ("aruco", "disc")
+
+
+def make_occluded_field(rng, index, samples):
+    """A field whose targets hide each other in the image: a grid laid out *on the ground*
+    (not in image space), every target on one of 3-5 levels, seen 20-60 degrees from the
+    field's normal; in every other field the approximation is off by the full tolerance
+    on all three errors at once (3 deg in each angle, 5 % of the distance, 2 % in c)."""
+    kind = OCCLUDED_KINDS[index % 2]
+    W, H = SIZES[rng.integers(len(SIZES))]
+    pitch = float(rng.uniform(0.004, 0.01))
+    fov = np.radians(rng.uniform(40, 65))
+    c = 0.5 * W * pitch / np.tan(fov / 2)
+    iop = Iop(float(rng.uniform(-0.03, 0.03) * W * pitch), float(rng.uniform(-0.03, 0.03) * H * pitch),
+              c, c * float(rng.uniform(0.99, 1.01)), 0.0)
+    f_px = c / pitch
+    tilt = float(rng.uniform(20, 60))
+    dist = float(rng.uniform(2, 6))
+    image_px = float(rng.uniform(26, 40)) if kind == "aruco" else float(rng.uniform(10, 22))
+    size = image_px * dist / f_px
+    extent = size * (8 / 6 if kind == "aruco" else 1.0)     # a marker with its quiet zone
+    spacing = extent * float(rng.uniform(1.2, 1.8))           # apart on their own level
+    # the field spans about the frame's width at the field's distance, less along the tilt
+    half_w = 0.42 * W * pitch * dist / c
+    half_h = 0.42 * H * pitch * dist / c / max(np.cos(np.radians(tilt)), 0.5)
+    gx = np.arange(-half_w, half_w + 1e-9, spacing)
+    gy = np.arange(-half_h, half_h + 1e-9, spacing)
+    X, Y = (a.ravel() for a in np.meshgrid(gx, gy))
+    n_levels = int(rng.integers(3, 6))
+    heights = np.linspace(0.0, float(rng.uniform(1.0, 3.0)) * spacing * (n_levels - 1), n_levels)
+    Z = heights[rng.integers(n_levels, size=len(X))]
+    k = rng.permutation(len(X))[: (250 if kind == "aruco" else 300)]    # DICT_4X4_250 has 250 ids
+    pts = np.column_stack([X[k], Y[k], Z[k]])
+    kappa = float(rng.uniform(-180, 180))
+    eop = Eop.from_degrees(0.0, -dist * np.sin(np.radians(tilt)), dist * np.cos(np.radians(tilt)) + heights[-1] / 2,
+                           tilt, float(rng.uniform(-5, 5)), kappa)
+    proj = project_to_pixels(pts, iop, eop, W, H, pitch)
+    inside = proj.in_front & (proj.uv[:, 0] > -50) & (proj.uv[:, 0] < W + 50) & (proj.uv[:, 1] > -50) \
+        & (proj.uv[:, 1] < H + 50)
+    pts = pts[inside]
+    full = index % 4 < 2
+    approx = (3.0, 0.05, 0.02) if full else (float(rng.uniform(0, 3)), float(rng.uniform(0, 0.05)),
+                                              float(rng.uniform(0, 0.02)))
+    data = {
+        "name": f"occluded-{index:02d}",
+        "camera": {"xp_mm": iop.xp, "yp_mm": iop.yp, "cx_mm": iop.cx, "cy_mm": iop.cy, "alpha_rad": 0.0,
+                   "X0": eop.X0, "Y0": eop.Y0, "Z0": eop.Z0, "omega_deg": tilt,
+                   "phi_deg": float(np.degrees(eop.phi_rad)), "kappa_deg": kappa,
+                   "width_px": int(W), "height_px": int(H), "pixel_pitch_mm": pitch},
+        "targets": {"kind": kind, "size": size, "normal": [0.0, 0.0, 1.0],
+                    "points": fields.points_json(pts, first_id=0)},
+        "render": {"engine": "CYCLES", "samples": samples, "seed": 0},
+        "approximate": {"angle_deg": approx[0], "position": approx[1] * dist, "focal_fraction": approx[2],
+                        "seed": index},
+    }
+    if kind == "aruco":
+        data["targets"]["dictionary"] = "DICT_4X4_250"
+    desc = (f"{kind:7} n={len(pts):3d} levels={n_levels} tilt={tilt:4.1f}deg ground grid"
+            f" approx {approx[0]:.1f}deg/{100 * approx[1]:.1f}%/{100 * approx[2]:.1f}%"
+            + (" (all full)" if full else ""))
+    return data, desc
+
+
+def hidden(sc):
+    """((N,) bool the targets a nearer one's image overlaps, (N,) bool the others whose image
+    overlaps one behind them), from the true camera: the footprints of ``check.observe``
+    (each marker with its quiet zone, each disc) under the camera Blender renders, with no
+    error bound."""
+    from dltlab.check.observe import CameraModel
+    from dltlab.detect.occlusion import overlaps
+
+    fp = CameraModel(sc, eop0=sc.eop, iop0=sc.iop).footprints_at(sc.eop)
+    over = overlaps(fp)
+    hid = np.array([any(o.order == "front" and o.covered > 0 for o in v) for v in over], bool)
+    front = np.array([any(o.order == "behind" and o.covered > 0 for o in v) for v in over], bool) & ~hid
+    return hid, front
+
+
+def centroid_truth(sc, uv_true):
+    """Where an unbiased detector puts each target: a marker's centre at its true
+    projection; a disc's intensity centroid at its image ellipse's centre, the true
+    projection plus the eccentricity (which the check corrects after matching)."""
+    if sc.target_kind != "disc":
+        return uv_true
+    from dltlab.core.targets import eccentricity
+
+    ecc = eccentricity(dlt_from_orientation(sc.iop, sc.eop), sc.points, sc.target_normals(), sc.target_size / 2)
+    return uv_true + ecc / sc.pitch_mm * np.array([1.0, -1.0])
+
+
 def usable(sc):
     """(usable, true pixels, separate), from the true camera: the module docstring's usable
     targets (N,) bool, and those that pass every rule but the 1.5 diameters of clearance
@@ -166,12 +267,14 @@ def usable(sc):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fields", type=int, default=30)
+    ap.add_argument("--occluded", type=int, default=10, help="fields whose targets hide each other, after the others")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--samples", type=int, default=16)
     ap.add_argument("--only", type=int, nargs="*", help="run only these field numbers")
     a = ap.parse_args(argv)
-    if a.fields < 1 or a.samples < 1:
-        print("detection_suite: --fields and --samples must be >= 1", file=sys.stderr)
+    if a.fields < 0 or a.occluded < 0 or a.fields + a.occluded < 1 or a.samples < 1:
+        print("detection_suite: --fields and --occluded must be >= 0 (one field at least), --samples >= 1",
+              file=sys.stderr)
         return 2
     from dltlab.blender import build, render
     from dltlab.check.observe import detect_targets
@@ -179,14 +282,18 @@ def main(argv=None):
 
     total_usable = total_matched_usable = total_wrong = 0
     per_kind = {}
-    print(f"{'field':<9} {'description':<72} {'declared':>8} {'usable':>6} {'matched':>7} {'m_usable':>8} "
-          f"{'apart':>6} {'m_apart':>8} {'wrong':>5} {'s':>5}")
+    print(f"{'field':<12} {'description':<84} {'declared':>8} {'usable':>6} {'matched':>7} {'m_usable':>8} "
+          f"{'apart':>6} {'m_apart':>8} {'hidden':>6} {'m_hidden':>8} {'front':>6} {'m_front':>7} {'wrong':>5} "
+          f"{'rms_px':>7} {'s':>5}")
     with tempfile.TemporaryDirectory() as tmp:
-        for f in range(a.fields):
+        for f in range(a.fields + a.occluded):
             if a.only and f not in a.only:
                 continue
             rng = np.random.default_rng([a.seed, f])
-            data, desc = make_field(rng, f, a.samples)
+            if f < a.fields:
+                data, desc = make_field(rng, f, a.samples)
+            else:
+                data, desc = make_occluded_field(rng, f - a.fields, a.samples)
             sc = scene_file.validate(data, data["name"])
             t = time.perf_counter()
             bscene, _ = build.fresh_scene(sc)
@@ -194,21 +301,32 @@ def main(argv=None):
             render.render_still(bscene, png)
             det, _ = detect_targets(sc, read_image(png))
             ok, uv_true, apart = usable(sc)
+            none = np.zeros(len(sc.ids), bool)
+            hid, front = hidden(sc) if sc.target_kind != "charuco" else (none, none)
             index = {pid: k for k, pid in enumerate(sc.ids)}
-            wrong = sum(np.linalg.norm(u - uv_true[index[i]]) > WRONG_PX for i, u in zip(det.ids, det.uv))
+            aim = centroid_truth(sc, uv_true)
+            err = np.array([np.linalg.norm(u - aim[index[i]]) for i, u in zip(det.ids, det.uv)])
+            wrong = int((err > WRONG_PX).sum())
+            rms = float(np.sqrt(np.mean(err[err <= WRONG_PX] ** 2))) if len(err) else float("nan")
             matched = set(det.ids)
             m_usable = sum(1 for k, pid in enumerate(sc.ids) if ok[k] and pid in matched)
             m_apart = sum(1 for k, pid in enumerate(sc.ids) if apart[k] and pid in matched)
+            m_hidden = sum(1 for k, pid in enumerate(sc.ids) if hid[k] and pid in matched)
+            m_front = sum(1 for k, pid in enumerate(sc.ids) if front[k] and pid in matched)
             total_usable += int(ok.sum())
             total_matched_usable += m_usable
-            total_wrong += int(wrong)
-            t_kind = per_kind.setdefault(sc.target_kind, np.zeros(5, int))
-            t_kind += [int(ok.sum()), m_usable, int(apart.sum()), m_apart, int(wrong)]
-            print(f"{data['name']:<9} {desc:<72} {len(sc.ids):8d} {int(ok.sum()):6d} {len(det.ids):7d} "
-                  f"{m_usable:8d} {int(apart.sum()):6d} {m_apart:8d} {int(wrong):5d} {time.perf_counter() - t:5.1f}",
+            total_wrong += wrong
+            family = sc.target_kind + (", occluded" if f >= a.fields else "")
+            t_kind = per_kind.setdefault(family, np.zeros(9, int))
+            t_kind += [int(ok.sum()), m_usable, int(apart.sum()), m_apart, int(hid.sum()), m_hidden,
+                       int(front.sum()), m_front, wrong]
+            print(f"{data['name']:<12} {desc:<84} {len(sc.ids):8d} {int(ok.sum()):6d} {len(det.ids):7d} "
+                  f"{m_usable:8d} {int(apart.sum()):6d} {m_apart:8d} {int(hid.sum()):6d} {m_hidden:8d} "
+                  f"{int(front.sum()):6d} {m_front:7d} {wrong:5d} {rms:7.4f} {time.perf_counter() - t:5.1f}",
                   flush=True)
-    for kind, (u, mu, ap, ma, w) in per_kind.items():
-        print(f"{kind}: usable {u}, matched {mu}; apart {ap}, matched {ma}; wrong {w}")
+    for kind, (u, mu, ap_, ma, h, mh, fr, mf, w) in per_kind.items():
+        print(f"{kind}: usable {u}, matched {mu}; apart {ap_}, matched {ma}; hidden {h}, matched {mh}; "
+              f"in front {fr}, matched {mf}; wrong {w}")
     frac = total_matched_usable / total_usable if total_usable else float("nan")
     print(f"wrong_matches={total_wrong} matched_usable={frac:.4f}")
     return 0

@@ -26,7 +26,7 @@ def apply_scene(sc, scene, cam=None, pack=True):
     camera.place(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin, sc.camera_model,
                  sc.dist)
     bpy.context.view_layer.update()
-    targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1], pack)
+    targets.build(scene, sc, pack)
     camera.clip_to(cam, sc.points - sc.origin)
     render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads, sc.adaptive_threshold, sc.min_samples)
     bpy.context.view_layer.update()

@@ -11,10 +11,9 @@ import bpy
 import numpy as np
 
 from .. import boards
-from ..core.rotation import frame_from_z
+from ..target_geometry import QUIET_CELLS, marker_extent, target_frames
 
 COLLECTION = "dltlab targets"
-QUIET_CELLS = 1       # white cells around a marker's black border (its quiet zone)
 DISC_SEGMENTS = 96    # a disc's polygon: its area differs from the circle's by 0.07 %
 MARKER_CELL_PX = 16   # texture pixels per marker cell ('Closest' keeps the edges sharp)
 
@@ -131,9 +130,10 @@ def _board_object(b, dictionary, origin, k, pack=True):
     return obj
 
 
-def build(scene, sc, cam_up_ground, pack=True):
-    """Create the scene's targets (local coordinates = ground - sc.origin). Returns objects.
-    ``pack``: pack their textures into the .blend file (``_packed_image``)."""
+def build(scene, sc, pack=True):
+    """Create the scene's targets (local coordinates = ground - sc.origin), each in its
+    frame (``target_geometry``). Returns objects. ``pack``: pack their textures into the
+    .blend file (``_packed_image``)."""
     col = _collection(scene)
     clear(scene)
     objs = []
@@ -146,17 +146,16 @@ def build(scene, sc, cam_up_ground, pack=True):
     if sc.target_kind == "disc":
         mesh, mat = _disc_mesh(), _emission_material("dltlab disc")
         mesh.materials.append(mat)
-    for pid, P, n in zip(sc.ids, sc.points, sc.target_normals()):
-        R = frame_from_z(n, cam_up_ground)
+    for pid, P, R in zip(sc.ids, sc.points, target_frames(sc)):
         if sc.target_kind == "disc":
             obj = bpy.data.objects.new(f"target {pid}", mesh)
             scale = sc.target_size
         else:
-            img, cells = _marker_image(sc.dictionary, pid, pack)
+            img, _ = _marker_image(sc.dictionary, pid, pack)
             m = _square_mesh(f"marker {pid}")
             m.materials.append(_emission_material(f"marker {pid}", img))
             obj = bpy.data.objects.new(f"target {pid}", m)
-            scale = sc.target_size * (cells + 2 * QUIET_CELLS) / cells
+            scale = marker_extent(sc)
         M = np.eye(4)
         M[:3, :3] = R * scale
         M[:3, 3] = P - sc.origin

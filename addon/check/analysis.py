@@ -6,6 +6,9 @@ disc's centroid is its image ellipse's centre, not the image of its centre
 (eccentricity, which grows with (radius/distance)^2 and the tilt); for disc targets it
 is corrected with the estimated DLT and the declared target geometry, and the DLT is
 estimated again (``ECCENTRICITY_PASSES`` times).
+
+Each step runs as a named ``stages.stage``: what fails in one is a failed check that names
+it (the DLT, the decomposition, the refinement, the eccentricity correction), not bad input.
 """
 
 import numpy as np
@@ -20,6 +23,7 @@ from ..core.frames import comparator_to_pixel, pixel_to_comparator, project_to_p
 from ..core.resection import DIST_NAMES, IOP_NAMES
 from ..core.targets import disc_centroid_offsets, disc_image_centres, disc_image_centroids, eccentricity
 from . import report
+from .stages import stage
 
 ECCENTRICITY_PASSES = 2   # the correction moves the DLT by far less than the noise after two
 CENTRAL_FRACTION = 0.5    # a distorted camera's DLT start: targets within half the half-diagonal ...
@@ -35,20 +39,25 @@ def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True, truth_
     xy = pixel_to_comparator(uv, sc.width_px, sc.height_px, sc.pitch_mm)
     if sc.dist is not None or truth_dist is not None:
         return _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity)
-    est = estimate_dlt(X, xy, method="normalized", ids=ids)
+    with stage("DLT"):
+        est = estimate_dlt(X, xy, method="normalized", ids=ids)
     ecc_px = np.zeros((len(ids), 2))
     if sc.target_kind == "disc" and correct_eccentricity:
         normals = sc.target_normals()[index]
         xy_raw = xy
         for _ in range(ECCENTRICITY_PASSES):
-            ecc = eccentricity(est.L, X, normals, sc.target_size / 2)
+            with stage("eccentricity correction"):
+                ecc = eccentricity(est.L, X, normals, sc.target_size / 2)
             xy = xy_raw - ecc
-            est = estimate_dlt(X, xy, method="normalized", ids=ids)
+            with stage("DLT"):
+                est = estimate_dlt(X, xy, method="normalized", ids=ids)
         ecc_px = ecc / sc.pitch_mm * [1, -1]
         uv = uv - ecc_px
-    methods = {m: decompose(est.L, m, XYZ=X) for m in METHODS}
+    with stage("decomposition"):
+        methods = {m: decompose(est.L, m, XYZ=X) for m in METHODS}
     start = methods["closed_form"]
-    ref = refine(X, xy, start.iop(), start.eop())
+    with stage("refinement"):
+        ref = refine(X, xy, start.iop(), start.eop())
     return _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, None)
 
 
@@ -70,27 +79,33 @@ def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, 
     target (a self-calibrating resection). A disc's centroid is corrected with the refined
     camera, distortion included (``core.targets.disc_centroid_offsets``)."""
     central = central_targets(sc, xy)
-    est = estimate_dlt(X[central], xy[central], method="normalized", ids=[ids[k] for k in central])
-    methods = {m: decompose(est.L, m, XYZ=X[central]) for m in METHODS}
+    with stage("DLT"):
+        est = estimate_dlt(X[central], xy[central], method="normalized", ids=[ids[k] for k in central])
+    with stage("decomposition"):
+        methods = {m: decompose(est.L, m, XYZ=X[central]) for m in METHODS}
     start = methods["closed_form"]
     free = IOP_NAMES + DIST_NAMES
     # a rational lens's k4..k6 are held at the declared values (the refinement frees k1..k3)
     held = Distortion(k4=sc.dist.k4, k5=sc.dist.k5, k6=sc.dist.k6) if sc.dist is not None else Distortion()
-    ref = refine(X, xy, start.iop(), start.eop(), free_iop=free, ids=ids, dist=held)
+    with stage("refinement"):
+        ref = refine(X, xy, start.iop(), start.eop(), free_iop=free, ids=ids, dist=held)
     off_px = np.zeros((len(ids), 2))
     bias_px = None
     if sc.target_kind == "disc" and correct_eccentricity:
         normals = sc.target_normals()[index]
         r = sc.target_size / 2
         for _ in range(ECCENTRICITY_PASSES):
-            off = disc_centroid_offsets(ref.iop, ref.eop, ref.dist, X, normals, r)
-            ref = refine(X, xy - off, ref.iop, ref.eop, free_iop=free, ids=ids, dist=ref.dist)
+            with stage("eccentricity correction"):
+                off = disc_centroid_offsets(ref.iop, ref.eop, ref.dist, X, normals, r)
+            with stage("refinement"):
+                ref = refine(X, xy - off, ref.iop, ref.eop, free_iop=free, ids=ids, dist=ref.dist)
         off_px = off / sc.pitch_mm * [1, -1]
         # what the image's being no ellipse adds: the centroid against the distorted
         # ellipse centre (the eccentricity alone would stop there)
-        ell = add_distortion(disc_image_centres(dlt_from_orientation(ref.iop, ref.eop), X, normals, r),
-                             ref.iop, ref.dist)
-        bias = disc_image_centroids(ref.iop, ref.eop, ref.dist, X, normals, r) - ell
+        with stage("eccentricity correction"):
+            ell = add_distortion(disc_image_centres(dlt_from_orientation(ref.iop, ref.eop), X, normals, r),
+                                 ref.iop, ref.dist)
+            bias = disc_image_centroids(ref.iop, ref.eop, ref.dist, X, normals, r) - ell
         bias_px = float(np.linalg.norm(bias, axis=1).max() / sc.pitch_mm)
     uv = comparator_to_pixel(xy, sc.width_px, sc.height_px, sc.pitch_mm) - off_px
     a = _result(sc, ids, X, uv, est, methods, ref, off_px, truth_iop, truth_eop, truth_dist)

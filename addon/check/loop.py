@@ -10,14 +10,16 @@ import shutil
 import sys
 import tempfile
 import time
+import traceback
 from pathlib import Path
 
 from .. import scene_file
 from ..atomic import write_json, write_text
-from ..detect import read_image
+from ..detect import Detections, read_image
 from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
 from . import analysis, observe, overlay, report
+from .stages import StageFailed, stage
 
 STAGING_PREFIX = ".dltlab-partial-"
 PLANAR_REFUSAL = (
@@ -80,7 +82,12 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
     """The loop on a Blender scene that already holds ``sc``'s camera and targets, as a
     generator: it yields a progress message (starting with one of STAGES) before each
     stage and returns the report (StopIteration.value). Closing it early (Esc in the
-    add-on) removes the staging folder, so a cancelled run leaves nothing behind."""
+    add-on) removes the staging folder, so a cancelled run leaves nothing behind.
+
+    Reading back Blender's camera raises InputError (in the add-on that camera is the
+    user's input), the render SetupError for a broken environment. Past them the scene is
+    valid, so what the detection, the estimation or the report raises is a failed check
+    (``stages``): its report names the stage, and failure.txt keeps the traceback."""
     from ..blender import camera, render
 
     t0 = time.perf_counter() if t0 is None else t0
@@ -92,47 +99,99 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
         truth_iop, truth_eop, model = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
         truth_dist = camera.read_distortion(cam)
         t_render = 0.0
-        img, pred = None, None
+        img, pred, a, failed = None, None, None, None
+        det = Detections.empty()
         if noise_free:
             yield f"{STAGES[1]}: skipped (noise-free: true projections of Blender's camera)"
-            det = observe.true_projections(sc, truth_iop, truth_eop, truth_dist)
             yield f"{STAGES[2]}: skipped"
         else:
             yield STAGES[1]
             t_render = render.render_still(bscene, staging / "render.png")
             yield f"{STAGES[2]} (rendered in {t_render:.2f} s)"
-            img = read_image(staging / "render.png")
-            det, pred = observe.detect_targets(sc, img)
+        try:
+            with stage("detection"):
+                if noise_free:
+                    det = observe.true_projections(sc, truth_iop, truth_eop, truth_dist)
+                else:
+                    img = read_image(staging / "render.png")
+                    det, pred = observe.detect_targets(sc, img)
+        except StageFailed as exc:
+            failed = exc
         yield f"{STAGES[3]} ({len(det.ids)} of {len(sc.ids)} matched)"
-        names = ["report.md", "report.json"]
-        if len(det.ids) < MIN_VISIBLE:
-            # a valid scene whose targets cannot be matched: a failed check that shows why
-            why = (f"only {len(det.ids)} of {len(sc.ids)} targets matched (the DLT needs {MIN_VISIBLE}): "
-                   f"missing {len(det.missing)}, ambiguous {len(det.ambiguous)}, duplicated "
-                   f"{len(det.duplicated)}, excluded {len(det.excluded)}; see overlay.png")
-            rep = report.build(sc, scene_path, model, det, None, truth_iop, truth_eop, noise_free, why)
-            uv_true = None
-        else:
-            a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop, correct_eccentricity=not noise_free,
-                                 truth_dist=truth_dist)
-            rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
-            uv_true = a["uv_true"]
+        if failed is None and len(det.ids) >= MIN_VISIBLE:
+            try:
+                with stage("estimation"):
+                    a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop,
+                                         correct_eccentricity=not noise_free, truth_dist=truth_dist)
+            except StageFailed as exc:
+                failed = exc
         yield STAGES[4]
+
+        def build_report(analysis, **why):
+            return report.build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free, **why)
+
+        def write_outputs(rep, names):
+            rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+            write_text(staging / "report.md", report.markdown(rep))
+            write_json(staging / "report.json", rep)
+            publish(staging, out_dir, names + ["report.md", "report.json"])
+            return rep
+
+        if failed is None:
+            try:
+                with stage("report"):
+                    if a is None:
+                        # a valid scene whose targets cannot be matched: a failed check that shows why
+                        why = (f"only {len(det.ids)} of {len(sc.ids)} targets matched (the DLT needs "
+                               f"{MIN_VISIBLE}): missing {len(det.missing)}, ambiguous {len(det.ambiguous)}, "
+                               f"duplicated {len(det.duplicated)}, excluded {len(det.excluded)}; see overlay.png")
+                        rep = build_report(None, failed_because=why)
+                    else:
+                        rep = build_report(a)
+                    names = []
+                    if img is not None:
+                        uv_true = None if a is None else a["uv_true"]
+                        rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, uv_true, staging / "overlay.png",
+                                                                pred)
+                        names = ["render.png", "overlay.png"]
+                    return write_outputs(rep, names)
+            except StageFailed as exc:
+                failed = exc
+        rep = build_report(None, failed_because=str(failed), failure=failure_entry(failed))
+        # the render is kept even when reading it back is what failed: it is what to look at
+        names = ["failure.txt"] + (["render.png"] if (staging / "render.png").exists() else [])
         if img is not None:
-            rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, uv_true, staging / "overlay.png", pred)
-            names = ["render.png", "overlay.png"] + names
-        rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
-        write_text(staging / "report.md", report.markdown(rep))
-        write_json(staging / "report.json", rep)
-        publish(staging, out_dir, names)
-        return rep
+            try:
+                with stage("report"):
+                    rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None, staging / "overlay.png", pred,
+                                                            no_estimate=f"{failed.stage} failed")
+                names.append("overlay.png")
+            except StageFailed:
+                pass    # the report says what failed; the overlay would only have pictured it
+        write_text(staging / "failure.txt", failure_text(failed, sc))
+        return write_outputs(rep, names)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def failure_entry(failed):
+    """The report's ``failure``: the stage that raised, the exception's class and message."""
+    return {"stage": failed.stage, "error": type(failed.exc).__name__, "message": str(failed.exc)}
+
+
+def failure_text(failed, sc):
+    """failure.txt: the traceback, for a bug report; never printed, since the command's
+    stderr carries one line per problem. It is StageFailed's, chained to the original's:
+    the original's alone stops at the innermost stage, the chain goes on to the loop."""
+    return f"dltlab check, scene {sc.name}: {failed}\n\n" + "".join(traceback.format_exception(failed))
 
 
 def publish(staging, out_dir, names):
     """Move finished files from ``staging`` into ``out_dir``, report.json last: its
     presence marks the output folder complete."""
+    if "failure.txt" not in names:
+        # an earlier run's, which beside this report would read as this run's
+        (Path(out_dir) / "failure.txt").unlink(missing_ok=True)
     ordered = [n for n in names if n != "report.json"] + [n for n in names if n == "report.json"]
     for n in ordered:
         os.replace(Path(staging) / n, Path(out_dir) / n)

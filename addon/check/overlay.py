@@ -5,7 +5,7 @@
 * where the camera model put every target, with its gate (yellow), when the targets were
   matched by prediction (discs);
 * excluded targets (orange) with the reason, and missing, ambiguous or duplicated ones
-  (red);
+  (red) with theirs;
 * every bright component found (grey dots).
 """
 
@@ -29,10 +29,10 @@ def _pt(p):
     return int(round(p[0])), int(round(p[1]))
 
 
-def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX):
+def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX, no_estimate="too few matches"):
     """Draw the check's view on ``img`` and write it to ``path``. ``uv_true`` (for det.ids)
-    is None when the check failed before the estimate. Returns the residual magnification
-    (1 without residuals)."""
+    is None when the check failed before the estimate (``no_estimate`` says why). Returns
+    the residual magnification (1 without residuals)."""
     disp = np.clip(np.sqrt(np.clip(img, 0, 1)) * 255 * DISPLAY_GAIN, 0, 255).astype(np.uint8)
     rgb = cv2.cvtColor(disp, cv2.COLOR_GRAY2BGR)
     H, W = img.shape
@@ -64,10 +64,8 @@ def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX):
             return pred.uv[index[pid]]
         return None
 
-    marks = [(pid, f"{pid}: {why}", ORANGE) for pid, why in det.excluded.items()]
-    marks += [(pid, f"{pid}: {what}", RED) for what, group in (("missing", det.missing),
-                                                               ("ambiguous", det.ambiguous),
-                                                               ("duplicated", det.duplicated)) for pid in group]
+    marks = [(pid, f"{pid}: {why}" if status == "excluded" else f"{pid}: {status}: {why}",
+              ORANGE if status == "excluded" else RED) for pid, (status, why) in det.unused().items()]
     for pid, text, colour in marks:
         p = where(pid)
         if p is None:
@@ -76,7 +74,7 @@ def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX):
         cv2.drawMarker(rgb, q, colour, cv2.MARKER_TILTED_CROSS, 12 * s, s, cv2.LINE_AA)
         cv2.putText(rgb, text[:60], (q[0] + 8 * s, q[1] + 14 * s), font, 0.4 * s, colour, s, cv2.LINE_AA)
     title = (f"residual vectors (detected - true) x{factor:g}" if uv_true is not None else
-             "no estimate: too few matches")
+             f"no estimate: {no_estimate}")
     legend = "green matched, yellow gates, orange excluded, red missing/ambiguous/duplicated, grey blobs"
     cv2.putText(rgb, title, (20 * s, 40 * s), font, 0.8 * s, RED, 2 * s, cv2.LINE_AA)
     cv2.putText(rgb, legend, (20 * s, 70 * s), font, 0.5 * s, CYAN, s, cv2.LINE_AA)

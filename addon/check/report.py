@@ -39,10 +39,12 @@ def failures(sc, analysis, noise_free):
     return out
 
 
-def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free, failed_because=None):
+def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free, failed_because=None,
+          failure=None):
     """The report dict, without ``timing_s`` and ``overlay_factor`` (added by the loop).
     ``analysis`` is None when the check failed before it (``failed_because`` says why): the
-    report then holds the targets and the reason, and no parameters."""
+    report then holds the targets and the reason, and no parameters. ``failure`` ({stage,
+    error, message}) is a stage that raised (``stages``); the traceback is in failure.txt."""
     fails = [failed_because] if analysis is None else failures(sc, analysis, noise_free)
     analysis = {"parameters": {}} if analysis is None else analysis
     return {
@@ -52,13 +54,17 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
         "render": render_settings(sc),
         "targets": {"declared": len(sc.ids), "detected": len(det.ids), "used": len(det.ids),
                     "missing": det.missing, "duplicated": det.duplicated, "ambiguous": det.ambiguous,
-                    "excluded": [{"id": i, "reason": why} for i, why in det.excluded.items()],
+                    # every declared target not used, with its reason: ``status`` says whether it was
+                    # excluded (seen or not, left out) or is missing, ambiguous or duplicated
+                    "excluded": [{"id": i, "status": status, "reason": why}
+                                 for i, (status, why) in det.unused().items()],
                     "notes": det.notes},
         "tolerances": {"sigma_factor": sc.sigma_factor, "detection_rms_px": sc.detection_rms_px},
         "approximate_orientation": {"angle_deg": sc.approx_angle_deg, "position": sc.approx_position,
                                     "focal_fraction": sc.approx_focal_fraction, "seed": sc.approx_seed},
         "origin": sc.origin.tolist(),
         "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
+        **({"failure": failure} if failure else {}),
         **{k: v for k, v in analysis.items() if k != "uv_true"},
     }
 
@@ -89,9 +95,13 @@ def markdown(rep):
              f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
              f"used {rep['targets']['used']}; missing {rep['targets']['missing']}, duplicated "
              f"{rep['targets']['duplicated']}, ambiguous {rep['targets']['ambiguous']}.", "",
-             "Excluded: " + ("; ".join(f"{e['id']} ({e['reason']})" for e in rep["targets"]["excluded"])
-                             or "none") + ".", ""]
+             "Not used: " + ("; ".join(f"{e['id']} ({e['status']}: {e['reason']})"
+                                       for e in rep["targets"]["excluded"]) or "none") + ".", ""]
     if "dlt" not in rep:           # failed before the estimate: nothing more to show
+        if "failure" in rep:
+            f = rep["failure"]
+            lines += [f"Failed stage: {f['stage']}: {f['error']}: {f['message']} (the traceback is in "
+                      "failure.txt).", ""]
         lines += [f"Time: {rep['timing_s']['total']:.2f} s in all.", ""]
         return "\n".join(lines)
     lines += [f"Detection residuals against the true projection: RMS {rep['detection_rms_px']:.4f} px, "

@@ -22,7 +22,7 @@ def cmd_check(args):
         print(f"targets declared {t['declared']}, detected {t['detected']}, used {t['used']}; "
               f"missing {t['missing']}, duplicated {t['duplicated']}, ambiguous {t['ambiguous']}")
         for e in t["excluded"]:
-            print(f"  excluded {e['id']}: {e['reason']}")
+            print(f"  {e['status']} {e['id']}: {e['reason']}")
         if "detection_rms_px" in rep:
             print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
             print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
@@ -31,7 +31,10 @@ def cmd_check(args):
                   f"{r['sigma']:10.3e} {r['error_over_sigma']:+8.2f}")
         for f in rep["failures"]:
             print(f"  fails: {f}")
+        if "failure" in rep:
+            f = rep["failure"]
+            print(f"  failed stage: {f['stage']}: {f['error']}: {f['message']}")
         ts = rep["timing_s"]
         print(f"time {ts['total']:.2f} s (render {ts['render']:.2f} s, outside {ts['outside_render']:.2f} s); "
-              f"wrote {args.out}/report.json")
+              f"wrote {args.out}/report.json" + (f" and {args.out}/failure.txt" if "failure" in rep else ""))
     return EXIT_OK if rep["pass"] else EXIT_FAIL

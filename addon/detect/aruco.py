@@ -36,15 +36,19 @@ What masking leaves, with quiet zones that touch (markers 1.3 sides apart), is a
 hundredths of a pixel, up to 0.1-0.2 px on some markers (README, ArUco markers).
 """
 
+from dataclasses import dataclass
+
 import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..target_geometry import QUIET_CELLS
 from .align import align_homography, apply
 from .correspondence import Model
 from .detections import Detections
 from .edges import fit_line, intersect_lines, sample_profiles, step_edges
+from .occlusion import convex_overlap, grow, hidden_reason, overlaps, shrink
 
 MIN_EDGE_PX = 8            # a marker edge shorter than this gives too few profiles to fit
 EDGE_SPAN = (0.1, 0.9)     # profiles along the middle 80 % of an edge: the corners are blurred
@@ -84,22 +88,13 @@ MIN_DECODED_SIDE_PX = 12.0
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
-QUIET_ZONE_CELLS = 1             # the white cells around a marker's border (``blender.targets``)
+QUIET_ZONE_CELLS = QUIET_CELLS   # the white cells around a marker's border (``target_geometry``)
 WINDOW_EXTRA_CELLS = 2 * QUIET_ZONE_CELLS + 2   # the ECC window: the quiet zone and one black cell on each side
 MASK_MARGIN_PX = 2.0             # a masked neighbour's blur reaches this far beyond its edge
 BLUR_CELLS = 0.2                 # ... and a neighbour's square this far (in cells, both sides together)
-
-
-def convex_overlap(P, Q) -> bool:
-    """Whether two convex polygons (K, 2) overlap (separating-axis test)."""
-    for poly in (P, Q):
-        for k in range(len(poly)):
-            e = poly[(k + 1) % len(poly)] - poly[k]
-            n = np.array([-e[1], e[0]])
-            a, b = P @ n, Q @ n
-            if a.max() < b.min() or b.max() < a.min():
-                return False
-    return True
+# a marker not found whose predicted image spans less of the full scale than this (5th to 95th
+# percentile; an emissive marker spans all of it) is below the frame's contrast
+MIN_CONTRAST = 0.15
 
 
 def grown(corners, cells, extra_cells):
@@ -417,15 +412,132 @@ def _why_not_seen(pred, k, shape, cells):
     return None
 
 
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """What the camera's footprints say of one marker: why it is not used (None: it is),
+    the polygons (px, already grown) to mask out of its alignment window, the part of its
+    own footprint to keep valid inside them, and the masked objects' indices (so that two
+    plans can be compared)."""
+
+    why: str | None
+    zones: tuple = ()
+    keep: np.ndarray | None = None
+    masked: frozenset = frozenset()
+
+    def same(self, other) -> bool:
+        return self.why == other.why and self.masked == other.masked
+
+
+def _footprints_usable(pred, cells) -> bool:
+    """Whether ``pred``'s footprints are good enough to reason with: a fitted camera whose
+    error bounds are within a cell of the markers' images (the approximate camera's, tens
+    of pixels off, would call every neighbour an occluder)."""
+    if pred is None or pred.footprints is None:
+        return False
+    ok = np.isfinite(pred.uv[:, 0]) & np.isfinite(pred.err_px) & (pred.minor_px > 0)
+    if not ok.any():
+        return False
+    return float(np.median(pred.err_px[ok])) <= float(np.median(2 * pred.minor_px[ok])) / cells
+
+
+def _scaled(P, c, factor):
+    return c + (P - c) * factor
+
+
+def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
+    """Plan per expected marker from the camera's footprints (``occlusion``), whether or not
+    it was detected (module docstring):
+
+    * not imaged, outside the frame, or its quiet zone cut by the frame edge: not used;
+    * another marker's image overlaps its footprint (black square and quiet zone) within
+      the two predictions' bounds: where that one is nearer, it is hidden or partly hidden
+      by it; at its depth, both are off;
+    * a marker behind it (or beside it) whose image comes into its alignment window is
+      masked out there, its own footprint kept. Its edge profiles need no such test: they
+      end inside its own quiet zone, which a marker behind it cannot enter, and whatever
+      lies beyond the quiet zone is no nearer to them than the black background of a
+      marker alone."""
+    fp = pred.footprints
+    H, W = shape
+    q = cells + 2 * QUIET_ZONE_CELLS
+    over = overlaps(fp)
+    hulls = [fp.object_hull(j) for j in range(len(fp.object_px))]
+    centres = np.array([h.mean(axis=0) if len(h) else (np.nan, np.nan) for h in hulls]).reshape(-1, 2)
+    finite = np.flatnonzero(np.isfinite(centres[:, 0]))
+    radius = np.array([np.linalg.norm(hulls[j] - centres[j], axis=1).max() if len(hulls[j]) else 0.0
+                       for j in range(len(hulls))])
+    tree = cKDTree(centres[finite]) if len(finite) else None
+    plans, grown_zone = {}, {}
+    for k, i in enumerate(ids_expected):
+        F = fp.target_hull(k)
+        if len(F) == 0:
+            plans[int(i)] = Plan("behind the camera")
+            continue
+        c = F.mean(axis=0)
+        if F[:, 0].max() < -0.5 or F[:, 1].max() < -0.5 or F[:, 0].min() > W - 0.5 or F[:, 1].min() > H - 0.5:
+            plans[int(i)] = Plan("outside the frame")
+            continue
+        if F.min() < 0 or F[:, 0].max() > W - 1 or F[:, 1].max() > H - 1:
+            plans[int(i)] = Plan("its quiet zone is cut by the frame edge")
+            continue
+        square = _scaled(F, c, cells / q)
+        front = [o for o in over[k] if o.order == "front"]
+        if front:
+            best = max(front, key=lambda o: o.covered)
+            plans[int(i)] = Plan(hidden_reason(fp, best, core=square))
+            continue
+        same = [o for o in over[k] if o.order == "same"]
+        if same:
+            plans[int(i)] = Plan(f"its image overlaps {fp.object_names[same[0].obj]}'s at the same depth")
+            continue
+        window = _scaled(F, c, (cells + WINDOW_EXTRA_CELLS) / q)
+        zones, masked = [], set()
+        near = tree.query_ball_point(c, float(np.linalg.norm(window - c, axis=1).max() + radius.max()
+                                              + MASK_MARGIN_PX + np.max(fp.object_err_px[finite]))) if tree else []
+        for n in sorted(near):
+            j = int(finite[n])
+            m = MASK_MARGIN_PX + float(fp.object_err_px[j])
+            if j != k and convex_overlap(window, hulls[j], m):
+                if j not in grown_zone:
+                    grown_zone[j] = grow(hulls[j], m)
+                zones.append(grown_zone[j])
+                masked.add(j)
+        keep = shrink(F, MASK_MARGIN_PX + float(fp.target_err_px[k])) if zones else None
+        plans[int(i)] = Plan(None, tuple(zones), keep, frozenset(masked))
+    return plans
+
+
+def polygon_mask(shape, zones, offset=(0, 0), keep=None):
+    """A mask (uint8, 255 valid) of ``shape`` with the polygons ``zones`` (image px) off and
+    then ``keep`` on again; its pixel (0, 0) is the image's pixel ``offset`` (x, y). The
+    polygons are drawn to 1/16 px."""
+    mask = np.full(shape, 255, np.uint8)
+    o = np.asarray(offset, float)
+
+    def fill(P, value):
+        pts = np.round((np.asarray(P, float) - o) * 16).astype(np.int32)
+        cv2.fillConvexPoly(mask, pts, value, cv2.LINE_8, 4)
+    for Z in zones:
+        fill(Z, 0)
+    if keep is not None and len(keep):
+        fill(keep, 255)
+    return mask
+
+
 def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     """ArUco markers of ``dictionary`` with the expected ids: the target point is the
-    image of each marker's centre (module docstring). Returns Detections.
+    image of each marker's centre (module docstring). Returns Detections; every expected
+    marker that is not used is excluded, missing or duplicated with its reason.
 
     With a camera ``model`` (``correspondence.Model``, predicting ``ids_expected`` in
     order), markers the first pass missed are looked for in upscaled crops around their
     predicted positions, and a marker whose centre the model's robust refit rejects (a
-    misread id, at the wrong place) is excluded with its distance. Without one, the
-    second pass searches tiles over the whole frame."""
+    misread id, at the wrong place) is excluded with its distance. Where its predictions
+    carry footprints (``occlusion``), which marker hides which is decided from them for
+    every expected marker, found or not, and the alignment windows are masked by them;
+    the decisions are made again with the camera refitted to the aligned centres. Without
+    a model, the second pass searches tiles over the whole frame and the neighbours are
+    judged from the detected corners alone."""
     if not hasattr(cv2.aruco, dictionary):
         raise InputError(f"unknown ArUco dictionary {dictionary!r}")
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
@@ -471,53 +583,36 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
         centres = np.array([c.mean(axis=0) for c in cands])
         if np.linalg.norm(centres - centres[0], axis=1).max() > NESTED_CANDIDATE_DIST * size:
             dups.append(i)           # the same id at two places: two markers, not guessed
+            det.reasons[i] = f"its id is read at {len(cands)} places: two markers, not guessed which"
             continue
         # candidates at one place are nested contours of one marker: the outer one is the
         # black square's edge
         chosen[i] = max(cands, key=lambda c: cv2.contourArea(c.astype(np.float32)))
     det.duplicated = sorted(dups)
-    uv = {}
     cells = d.markerSize + 2
-    around = neighbours(chosen, cells, img.shape)
-    det.excluded = {i: why for i, (why, _) in around.items() if why is not None}
-    # every marker's corners from its edges first: the neighbours masked out of a marker's
-    # alignment window are placed from them, since OpenCV's corners (off by tenths of a
-    # pixel, more on small markers) leave a neighbour's blurred quiet zone in the window
-    # (0.05-0.15 px of bias at 1.6 sides apart, synthetic; 0.005 px with exact masks)
-    edges = {i: refine_marker_corners(img, raw, cells) for i, raw in chosen.items() if around[i][0] is None}
-    quads = {i: raw if edges.get(i) is None else edges[i] for i, raw in chosen.items()}
-    masks = neighbours(quads, cells, img.shape)
-    for i, (why, _) in masks.items():    # OpenCV's corners may hide an overlap the edges show
-        if why is not None and i not in det.excluded:
-            det.excluded[i] = why
-    # straightness is noise-limited on a render (a few hundredths of a pixel at 16 samples),
-    # so an edge is bent when it is well beyond the frame's typical marker
-    bent = {i: edge_straightness(img, quads[i], cells) for i in chosen if edges.get(i) is not None
-            and i not in det.excluded}
-    bent = {i: b for i, b in bent.items() if b is not None}
-    bent_median = float(np.median(list(bent.values()))) if bent else 0.0
-    bent_limit = max(EDGE_BENT_FACTOR * bent_median, EDGE_MAX_RMS_PX)
-    fallback, masked = [], []
-    for i in chosen:
-        if i in det.excluded:
-            continue
-        start = quads[i]
-        if bent.get(i, 0.0) > bent_limit:
-            det.excluded[i] = (f"its edges are not straight ({bent[i]:.3f} px RMS from their lines, the frame's "
-                               f"markers {bent_median:.3f}): a neighbour or something in front reaches them")
-            continue
-        zones = masks[i][1]
-        if zones:
-            masked.append(i)
-        centre = _align_marker(img, d, cells, i, start, zones)
-        if centre is None:
-            centre = centre_from_diagonals(start)
-            fallback.append(i)
-        if centre is not None:
-            uv[i] = centre
+    measure = _Measure(img, d, cells, chosen)
+    if _footprints_usable(pred, cells):
+        plans = occlusion_plans(pred, ids_expected, cells, img.shape)
+        uv, why = measure.run(plans)
+        final = _refit(model, ids_expected, uv)
+        if final is not None and _footprints_usable(final, cells):
+            again = occlusion_plans(final, ids_expected, cells, img.shape)
+            changed = sorted(i for i in chosen if not again[i].same(plans[i]))
+            if changed:
+                det.notes.append(f"markers {changed}: occlusion decided again with the camera refitted to the "
+                                 "aligned centres")
+                uv, why = measure.run(again)
+                final = _refit(model, ids_expected, uv)
+            plans = again
+        excluded = {i: p.why for i, p in plans.items() if p.why is not None}
+    else:
+        uv, why = measure.run(None)
+        final = _refit(model, ids_expected, uv)
+        excluded = {}
+    excluded.update(why)
+    det.excluded = {int(i): excluded[int(i)] for i in ids_expected if int(i) in excluded
+                    and int(i) not in det.duplicated}
     if model is not None and len(uv) >= model.min_matches:
-        ids = [i for i in ids_expected if int(i) in uv]
-        final = model.predict(ids, np.array([uv[int(i)] for i in ids]))
         if final is None:
             det.notes.append("the markers found could not be fitted by a camera: their ids are unchecked")
         else:
@@ -526,17 +621,17 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
                 off = float(np.linalg.norm(final.uv[index[int(i)]] - uv.pop(int(i))))
                 det.excluded[int(i)] = (f"read {off:.1f} px from where the camera fitted to the other "
                                         "markers puts it (a misread id?)")
-    if masked:
-        det.notes.append(f"markers {masked}: neighbours masked out of the pattern alignment")
-    if fallback:
-        det.notes.append(f"markers {fallback}: pattern alignment did not converge, "
-                         "centre from the edge-fitted corners' diagonals")
+    det.notes += measure.notes()
     if pred is not None:
         for i in ids_expected:
-            if int(i) not in uv and int(i) not in det.excluded and int(i) not in det.duplicated:
-                why = _why_not_seen(pred, index[int(i)], img.shape, cells)
-                if why:
-                    det.excluded[int(i)] = why
+            i = int(i)
+            if i in uv or i in det.excluded or i in det.duplicated:
+                continue
+            why = _why_not_seen(pred, index[i], img.shape, cells) or _low_contrast(img, pred, index[i])
+            if why:
+                det.excluded[i] = why
+            else:
+                det.reasons[i] = _why_missing(pred, index[i], rejected, i in chosen)
     order = [i for i in ids_expected if int(i) in uv]
     det.ids = order
     det.uv = np.array([uv[int(i)] for i in order], dtype=float).reshape(-1, 2)
@@ -544,3 +639,144 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
                    and int(i) not in det.excluded]
     det.blobs = np.array([q.mean(axis=0) for q in chosen.values()]).reshape(-1, 2)
     return det
+
+
+def _refit(model, ids_expected, uv):
+    """The model refitted to the aligned centres ``uv`` (id: px), or None."""
+    if model is None or len(uv) < model.min_matches:
+        return None
+    ids = [i for i in ids_expected if int(i) in uv]
+    return model.predict(ids, np.array([uv[int(i)] for i in ids]))
+
+
+class _Measure:
+    """The found markers' centres: edge-fitted corners, the straightness test and the
+    masked pattern alignment, each alignment done once per marker and plan."""
+
+    def __init__(self, img, d, cells, chosen):
+        self.img, self.d, self.cells, self.chosen = img, d, cells, chosen
+        self.edges = {i: refine_marker_corners(img, raw, cells) for i, raw in chosen.items()}
+        self.quads = {i: raw if self.edges[i] is None else self.edges[i] for i, raw in chosen.items()}
+        self.cache, self.straightness = {}, {}
+        self.masked, self.fallback = set(), set()
+
+    def run(self, plans):
+        """({id: centre px}, {id: why it is not used}) for the found markers; ``plans``
+        from ``occlusion_plans``, or None: the neighbours judged from the detected corners
+        (``neighbours``)."""
+        why, zones = {}, {}
+        self.masked, self.fallback = set(), set()
+        if plans is None:
+            around = neighbours(self.chosen, self.cells, self.img.shape)   # OpenCV's corners
+            for i, (w, _) in around.items():
+                if w is not None:
+                    why[i] = w
+            # the neighbours masked out are placed from their edge-fitted corners: OpenCV's
+            # (off by tenths of a pixel, more on small markers) leave a neighbour's blurred
+            # quiet zone in the window (0.05-0.15 px of bias at 1.6 sides apart, synthetic;
+            # 0.005 px with exact masks)
+            quads = {i: self.chosen[i] if i in why else q for i, q in self.quads.items()}
+            for i, (w, mask) in neighbours(quads, self.cells, self.img.shape).items():
+                if w is not None:
+                    why.setdefault(i, w)
+                zones[i] = (tuple(mask), None, ("corners", tuple(sorted(j for j in quads if j != i))))
+        else:
+            for i in self.chosen:
+                p = plans[i]
+                if p.why is not None:
+                    why[i] = p.why
+                else:
+                    zones[i] = (p.zones, p.keep, ("plan", p.masked))
+        why.update(self._bent(why))
+        uv = {}
+        for i in self.chosen:
+            if i in why:
+                continue
+            z, keep, key = zones.get(i, ((), None, None))
+            ck = (i, key)
+            if ck not in self.cache:
+                self.cache[ck] = self._align(i, z, keep, grown_already=plans is not None)
+            centre, how = self.cache[ck]
+            if centre is None:
+                continue
+            uv[i] = centre
+            if how == "diagonals":
+                self.fallback.add(i)
+            if z:
+                self.masked.add(i)
+        return uv, why
+
+    def _bent(self, why):
+        """Straightness is noise-limited on a render (a few hundredths of a pixel at 16
+        samples), so an edge is bent when it is well beyond the frame's typical marker."""
+        for i in self.chosen:
+            if i not in why and i not in self.straightness:
+                self.straightness[i] = (None if self.edges[i] is None else
+                                        edge_straightness(self.img, self.quads[i], self.cells))
+        bent = {i: self.straightness[i] for i in self.chosen if i not in why and self.straightness[i] is not None}
+        median = float(np.median(list(bent.values()))) if bent else 0.0
+        limit = max(EDGE_BENT_FACTOR * median, EDGE_MAX_RMS_PX)
+        return {i: (f"its edges are not straight ({b:.3f} px RMS from their lines, the frame's markers "
+                    f"{median:.3f}): a neighbour or something in front reaches them")
+                for i, b in bent.items() if b > limit}
+
+    def _align(self, i, zones, keep, grown_already):
+        start = self.quads[i]
+        mask = None
+        if zones:
+            def mask(box):
+                x0, y0, x1, y1 = box
+                if grown_already:
+                    return polygon_mask((y1 - y0, x1 - x0), zones, (x0, y0), keep)
+                return neighbour_mask((y1 - y0, x1 - x0), zones, (x0, y0))
+        centre = marker_centre_ecc(self.img, self.d, i, start, self.cells, mask)
+        if centre is not None:
+            return centre, "ecc"
+        return centre_from_diagonals(start), "diagonals"
+
+    def notes(self):
+        out = []
+        if self.masked:
+            out.append(f"markers {sorted(self.masked)}: neighbours masked out of the pattern alignment")
+        if self.fallback:
+            out.append(f"markers {sorted(self.fallback)}: pattern alignment did not converge, "
+                       "centre from the edge-fitted corners' diagonals")
+        return out
+
+
+def _low_contrast(img, pred, k):
+    """Why a marker not found cannot be read for its contrast: its predicted image spans
+    less than MIN_CONTRAST of the full scale (5th to 95th percentile), or None."""
+    fp = pred.footprints
+    if fp is None:
+        return None
+    F = fp.target_hull(k)
+    if len(F) == 0:
+        return None
+    H, W = img.shape
+    x0, y0 = np.maximum(np.floor(F.min(axis=0)).astype(int), 0)
+    x1, y1 = np.minimum(np.ceil(F.max(axis=0)).astype(int) + 1, [W, H])
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return None
+    inside = polygon_mask((y1 - y0, x1 - x0), [F], (x0, y0)) == 0
+    vals = img[y0:y1, x0:x1][inside]
+    if vals.size < 4:
+        return None
+    lo, hi = np.percentile(vals, [5, 95])
+    if hi - lo < MIN_CONTRAST:
+        return (f"below the frame's contrast: its image spans {hi - lo:.2f} of the full scale (5th to 95th "
+                f"percentile), under {MIN_CONTRAST:g}")
+    return None
+
+
+def _why_missing(pred, k, rejected, decoded):
+    """Why a marker that should have been seen is missing: what the detector had near its
+    prediction."""
+    if decoded:
+        return "found, but no centre could be measured (its edges or pattern could not be fitted)"
+    reach = float(pred.err_px[k] + pred.radius_px[k])
+    near = [c for c in (rejected or ()) if np.linalg.norm(c.reshape(4, 2).mean(axis=0) - pred.uv[k]) <= reach]
+    if near:
+        return (f"a square candidate near its prediction was not decoded as this id, in the frame nor in an "
+                f"upscaled crop around it ({len(near)} candidate(s) within {reach:.1f} px)")
+    return f"no square candidate within {reach:.1f} px of its prediction, in the frame nor in an upscaled crop"

@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 from .blobs import RING_PX, Components
 from .detections import Detections
 from .matching import GATE_SPACING_FACTOR, match_by_prediction, nearest_neighbour_distance
+from .occlusion import Footprints, hidden_reason, overlaps
 
 MAX_ROUNDS = 12             # refits at most; a field converges in 3-5
 COARSE_MIN_SAFE = 8         # fewer safe first matches than this: align coarsely first
@@ -50,6 +51,7 @@ EDGE_CLEARANCE_PX = RING_PX + 1.0   # a target's image this close to the frame e
 TOUCH_GAP_PX = 2 * RING_PX + 2.0    # two images closer than this share their rims
 AREA_RANGE = (0.6, 1.5)     # a blob's area over its target's predicted area, outside: not that target alone
 BLUR_PX = 0.7               # the threshold (a quarter of white) takes in this much of the blurred rim
+NOT_IMAGED = "not imaged (behind the camera, or beyond the lens's fold)"
 MIN_SEMI_MINOR_PX = 1.0     # a thinner image (a disc seen edge-on) has no reliable centroid, if any blob
 
 
@@ -63,6 +65,7 @@ class Prediction:
     minor_px: np.ndarray    # (N,) the target image's semi-minor axis (px)
     outliers: tuple = ()    # ids the fit behind this prediction rejected
     source: str = ""        # what made it (for the report's notes)
+    footprints: Footprints | None = None   # every target's image outline and depth (``occlusion``), if known
 
 
 class Model:
@@ -181,6 +184,7 @@ def correspond(comps: Components, ids, model: Model, shape, seed=0) -> tuple[Det
         why = (f"the camera could not be refitted to the {len(det.ids)} safe matches" if refused else
                f"only {len(det.ids)} safe matches: too few to refit the camera (needs {model.min_matches})")
         det.notes = notes + [why]
+        _explain_unmatched(det, blobs, ids, pred)
         return det, pred
     det.notes = notes + [f"matched by {last.source}"]
     # a target some fit rejected and no later round matched: an outlier, not just missing
@@ -214,7 +218,7 @@ def _exclude(det, blobs, areas, ids, pred, shape):
     reasons = {}
     for k, pid in enumerate(ids):
         if not np.isfinite(uv[k, 0]):
-            reasons[pid] = "not imaged (behind the camera, or beyond the lens's fold)"
+            reasons[pid] = NOT_IMAGED
             continue
         u, v = uv[k]
         if u + r[k] < -0.5 or v + r[k] < -0.5 or u - r[k] > W - 0.5 or v - r[k] > H - 0.5:
@@ -225,13 +229,14 @@ def _exclude(det, blobs, areas, ids, pred, shape):
         elif pred.minor_px[k] < MIN_SEMI_MINOR_PX:
             reasons[pid] = f"too thin in the image (semi-minor axis {pred.minor_px[k]:.2f} px)"
     finite = np.flatnonzero(np.isfinite(uv[:, 0]))
+    order = _depth_order(pred)
     if len(finite) > 1:
         tree = cKDTree(uv[finite])
         for a, b in tree.query_pairs(float(2 * r[finite].max() + TOUCH_GAP_PX)):
             i, j = finite[a], finite[b]
             if np.linalg.norm(uv[i] - uv[j]) < r[i] + r[j] + TOUCH_GAP_PX:
                 for m, o in ((i, j), (j, i)):
-                    reasons.setdefault(ids[m], f"touches or overlaps target {ids[o]}'s image")
+                    reasons.setdefault(ids[m], _touch_reason(pred, order, m, o, ids[o]))
     matched = dict(zip(det.ids, det.uv))
     if matched:
         tree = cKDTree(blobs)
@@ -252,4 +257,50 @@ def _exclude(det, blobs, areas, ids, pred, shape):
         group[:] = [p for p in group if p not in reasons]
     det.ids = [det.ids[k] for k in keep]
     det.uv = det.uv[keep].reshape(-1, 2)
+    _explain_unmatched(det, blobs, ids, pred)
     return det
+
+
+def _depth_order(pred):
+    """{(k, j): Overlap} for the footprints that overlap (``occlusion``): how target j's
+    image lies against target k's; empty without footprints."""
+    if pred.footprints is None:
+        return {}
+    return {(k, o.obj): o for k, over in enumerate(overlaps(pred.footprints)) for o in over}
+
+
+def _touch_reason(pred, order, m, o, other):
+    """Why target m, whose image touches or overlaps target o's, is not used: their blobs
+    merge or one biases the other's centroid; where the footprints say one hides part of the
+    other, the reason says so."""
+    how = order.get((m, o))
+    if how is not None and how.covered > 0 and how.order == "front":
+        return hidden_reason(pred.footprints, how)
+    if how is not None and how.covered > 0 and how.order == "behind":
+        return f"its image overlaps target {other}'s, which it partly hides (their blobs merge)"
+    return f"touches or overlaps target {other}'s image"
+
+
+def _explain_unmatched(det, blobs, ids, pred):
+    """A reason for every missing, ambiguous or duplicated target, from the last
+    prediction's gates and the blobs near it."""
+    index = {pid: k for k, pid in enumerate(ids)}
+    g = gates(pred)
+    tree = cKDTree(blobs) if len(blobs) else None
+    for pid in det.missing:
+        k = index[pid]
+        bound = float(pred.err_px[k])
+        if not np.isfinite(g[k]):
+            nn = float(nearest_neighbour_distance(pred.uv)[k])
+            det.reasons[pid] = (f"not matched: its prediction's bound ({bound:.1f} px) is too wide for its nearest "
+                                f"neighbour {nn:.1f} px away (a neighbour's blob could be nearer than its own)")
+        else:
+            near = 0 if tree is None else len(tree.query_ball_point(pred.uv[k], 2 * bound + pred.radius_px[k]))
+            det.reasons[pid] = (f"no bright component within {g[k]:.1f} px of its prediction" +
+                                (f" ({near} within {2 * bound + pred.radius_px[k]:.1f} px)" if near else ""))
+    for pid in det.ambiguous:
+        k = index[pid]
+        n = 0 if tree is None else len(tree.query_ball_point(pred.uv[k], g[k])) if np.isfinite(g[k]) else 0
+        det.reasons[pid] = f"{n} bright components within its gate ({g[k]:.1f} px): not guessed which"
+    for pid in det.duplicated:
+        det.reasons[pid] = "its bright component lies in another target's gate too: not guessed which"

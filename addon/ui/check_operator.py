@@ -43,8 +43,17 @@ class DLTLAB_OT_check(bpy.types.Operator):
 
     def _finish(self, context, rep):
         context.scene.dltlab.report_json = json.dumps(rep)
-        self.report({"INFO"} if rep["pass"] else {"WARNING"},
-                    f"check {'passed' if rep['pass'] else 'failed'}: detection RMS {rep['detection_rms_px']:.4f} px")
+        if "failure" in rep:
+            f = rep["failure"]
+            where = Path(context.scene.dltlab.report_dir) / "failure.txt"
+            self.report({"ERROR"}, f"check failed in the {f['stage']} stage: {f['error']}: {f['message']} "
+                                   f"(the traceback is in {where})")
+        elif "detection_rms_px" in rep:
+            state = "passed" if rep["pass"] else "failed"
+            self.report({"INFO"} if rep["pass"] else {"WARNING"},
+                        f"check {state}: detection RMS {rep['detection_rms_px']:.4f} px")
+        else:                                   # too few matches: no estimate, the report says why
+            self.report({"WARNING"}, f"check failed: {'; '.join(rep['failures'])}")
 
     def execute(self, context):  # blocking: what scripts and background mode get
         try:

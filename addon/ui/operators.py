@@ -159,7 +159,7 @@ class DLTLAB_OT_create_targets(_CameraOperator, bpy.types.Operator):
             if s.target_kind == "aruco":
                 data["targets"]["dictionary"] = s.dictionary
             sc = scene_file.validate(data, "generated targets")
-            targets.build(scene, sc, sc.eop.R_image_to_ground[:, 1])
+            targets.build(scene, sc)
         except InputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

@@ -89,8 +89,13 @@ class DLTLAB_PT_check(_Panel, bpy.types.Panel):
             return
         rep = json.loads(s.report_json)
         box = self.layout.box()
-        box.label(text=("PASS" if rep["pass"] else "FAIL") + f"   detection RMS {rep['detection_rms_px']:.4f} px",
-                  icon="CHECKMARK" if rep["pass"] else "ERROR")
+        rms = f"   detection RMS {rep['detection_rms_px']:.4f} px" if "detection_rms_px" in rep else ""
+        box.label(text=("PASS" if rep["pass"] else "FAIL") + rms, icon="CHECKMARK" if rep["pass"] else "ERROR")
+        if "failure" in rep:
+            f = rep["failure"]
+            box.label(text=f"{f['stage']} failed: {f['error']}: {f['message']}")
+        elif "detection_rms_px" not in rep:
+            box.label(text="; ".join(rep["failures"]))
         grid = box.grid_flow(columns=5, even_columns=True, align=True)
         for head in ("parameter", "truth", "recovered", "error", "sigma"):
             grid.label(text=head)

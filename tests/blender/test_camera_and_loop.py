@@ -258,9 +258,10 @@ def test_a_target_beyond_the_lens_fold_is_not_imaged(tmp_path):
     rep = loop.run_check(None, tmp_path / "r", progress=False, scene_obj=sc)
     assert rep["pass"], rep["failures"]
     why = "not imaged (behind the camera, or beyond the lens's fold)"
-    assert {"id": 99, "reason": why} in rep["targets"]["excluded"]
+    assert {"id": 99, "status": "excluded", "reason": why} in rep["targets"]["excluded"]
     rep = loop.run_check(None, tmp_path / "n", noise_free=True, progress=False, scene_obj=sc)
-    assert rep["pass"] and rep["targets"]["missing"] == [99]
+    assert rep["pass"] and rep["targets"]["missing"] == []
+    assert {"id": 99, "status": "excluded", "reason": why} in rep["targets"]["excluded"]
 
 
 def test_a_rational_lens_is_checked_with_k4_k5_k6_held(tmp_path):

@@ -7,7 +7,11 @@ Data and full citations: tests/data/published/resection_*.json (each has a ``sou
    1d207a7d), solution printed by its notebook single_photo_resection.ipynb at commit
    2bbf19bf (scipy leastsq with analytic Jacobian; 16-17 significant digits printed).
    The printed digits are those of a converged least-squares solution, so we hold ours to
-   the solver's own agreement: 1e-11 rad, 1e-8 ground units, sum of squares to 1e-10.
+   the minimum's own resolution: each parameter within 1e-6 of its standard deviation
+   (1.6e-10 rad, 1.4e-7 ground units), the sum of squares to 1e-10. (The solution's last
+   digits follow the floating-point rounding of the machine's BLAS kernels: on one CPU ours
+   agreed to 1e-11 rad, on another (AMD EPYC, OpenBLAS DYNAMIC_ARCH) to 2.2e-11 rad and
+   1.8e-8 ground units, with a sum of squares 5e-13 below the printed one.)
 2. Zhang, Pan & Wang, "Photogrammetry" (摄影测量学), 2nd ed., Wuhan University Press: the
    space resection example (f = 153.24 mm, 4 points), solution printed in
    yuwei0922/AP-Project data/SpaceResection_Result.txt at commit f34e20cc: Xs, Ys, Zs to
@@ -48,12 +52,8 @@ def test_mikhail_bethel_mcglone_sample_to_the_printed_digits():
     p = d["printed"]
     e = r.eop
     # M = M_kappa M_phi M_omega of the source is R^T here: the same three angles.
-    assert e.omega_rad == pytest.approx(p["omega_rad"], abs=1e-11)
-    assert e.phi_rad == pytest.approx(p["phi_rad"], abs=1e-11)
-    assert e.kappa_rad == pytest.approx(p["kappa_rad"], abs=1e-11)
-    assert e.X0 == pytest.approx(p["X0"], abs=1e-8)
-    assert e.Y0 == pytest.approx(p["Y0"], abs=1e-8)
-    assert e.Z0 == pytest.approx(p["Z0"], abs=1e-8)
+    for name in ("omega_rad", "phi_rad", "kappa_rad", "X0", "Y0", "Z0"):
+        assert getattr(e, name) == pytest.approx(p[name], abs=1e-6 * r.std[name]), name
     ssr = float((r.residuals ** 2).sum())
     assert ssr == pytest.approx(p["sum_squared_residuals_mm2"], rel=1e-10)
     assert r.sigma0 == pytest.approx(np.sqrt(ssr / (2 * 5 - 6)), rel=1e-12)

@@ -13,6 +13,7 @@ bpy = pytest.importorskip("bpy")
 pytestmark = pytest.mark.blender
 
 from dltlab.blender import camera as blender_camera  # noqa: E402
+from dltlab.errors import InputError  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "small-discs.json"
@@ -184,3 +185,21 @@ def test_saved_scene_keeps_adaptive_sampling(scene):
     scene.cycles.adaptive_min_samples = 8
     r = scene_io.scene_dict_from_blender(scene)["render"]
     assert r["min_samples"] == 8 and abs(r["adaptive_threshold"] - 0.02) < 1e-6
+
+
+def test_a_check_whose_stage_fails_is_reported_as_an_error(scene, tmp_path, monkeypatch):
+    """A stage that raises (here the refinement, with the InputError an Iop validation
+    would raise inside it) is a failed check with its report kept, reported as an error
+    naming the stage, not the scene's bad input."""
+    assert bpy.ops.dltlab.load_scene(filepath=str(SMALL)) == {"FINISHED"}
+
+    def fail(*args, **kwargs):
+        raise InputError("injected: principal distances must be > 0")
+    monkeypatch.setattr("dltlab.check.analysis.refine", fail)
+    s = scene.dltlab
+    s.output_dir = str(tmp_path / "report")
+    with pytest.raises(RuntimeError, match="check failed in the refinement stage: InputError: injected"):
+        bpy.ops.dltlab.check()
+    rep = json.loads(s.report_json)
+    assert rep["pass"] is False and rep["failure"]["stage"] == "refinement"
+    assert (tmp_path / "report" / "failure.txt").exists() and bpy.ops.dltlab.show_overlay.poll()

@@ -258,3 +258,15 @@ def test_check_panel_draws_the_report_table(context, passed):
                                    "omega", "0.1", "0.1", "2.00e-07", "5.00e-07"]
     assert box.names("operator") == ["dltlab.show_overlay"]
     assert layout.calls[-1] == ("operator", "dltlab.show_overlay")
+
+
+def test_check_panel_names_the_failed_stage(context):
+    """A report whose stage raised has no detection RMS and no table: the verdict and the
+    stage that failed."""
+    rep = {"pass": False, "failures": ["the refinement stage failed: InputError: injected"], "parameters": {},
+           "failure": {"stage": "refinement", "error": "InputError", "message": "injected"}}
+    context.scene.dltlab.report_json = json.dumps(rep)
+    layout = draw(panels.DLTLAB_PT_check, context)
+    [box] = layout.find("box")
+    assert [e.name for e in box.items if e.kind == "label"] == ["FAIL", "refinement failed: InputError: injected"]
+    assert box.names("operator") == ["dltlab.show_overlay"]

@@ -9,8 +9,9 @@ in each angle, 5 % of the object distance in position, 2 % in c). Every field is
 with Cycles and its targets detected and matched as ``dltlab check`` does
 (``check.observe.detect_targets``), then compared with the true projections.
 
-A ChArUco corner is usable when its alignment patch lies on the image (the boards do not
-overlap). A disc or marker is *usable* when its image lies fully in the frame (with a 2 px
+A ChArUco corner is usable when its alignment patch lies on the image and no nearer
+board's image overlaps it (the boards are side by side, but tilted boards can reach over
+the next one's margin). A disc or marker is *usable* when its image lies fully in the frame (with a 2 px
 margin) and every other target's image is at least 1.5 of its diameters away (edge to edge, the images taken
 as circles of their largest radius); a disc's image must also be at least 2 px across its
 minor axis (``correspondence.MIN_SEMI_MINOR_PX``: one seen nearly edge-on has no reliable
@@ -208,8 +209,8 @@ def make_occluded_field(rng, index, samples):
 def hidden(sc):
     """((N,) bool the targets a nearer one's image overlaps, (N,) bool the others whose image
     overlaps one behind them), from the true camera: the footprints of ``check.observe``
-    (each marker with its quiet zone, each disc) under the camera Blender renders, with no
-    error bound."""
+    (each marker with its quiet zone, each disc, each ChArUco corner's patch against the
+    boards) under the camera Blender renders, with no error bound."""
     from dltlab.check.observe import CameraModel
     from dltlab.detect.occlusion import overlaps
 
@@ -301,8 +302,9 @@ def main(argv=None):
             render.render_still(bscene, png)
             det, _ = detect_targets(sc, read_image(png))
             ok, uv_true, apart = usable(sc)
-            none = np.zeros(len(sc.ids), bool)
-            hid, front = hidden(sc) if sc.target_kind != "charuco" else (none, none)
+            hid, front = hidden(sc)
+            if sc.target_kind == "charuco":     # a corner a nearer board partly hides is no usable one
+                ok, apart = ok & ~hid, apart & ~hid
             index = {pid: k for k, pid in enumerate(sc.ids)}
             aim = centroid_truth(sc, uv_true)
             err = np.array([np.linalg.norm(u - aim[index[i]]) for i, u in zip(det.ids, det.uv)])

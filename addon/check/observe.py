@@ -234,16 +234,22 @@ class CameraModel(Model):
         # the DLT has no lens distortion: a distorted camera keeps the pose fit, which
         # projects through the declared distortion
         if len(ids) >= DLT_MIN_MATCHES and self.sc.dist is None:
-            fits.insert(0, ("the DLT fit", self._fit_dlt))
-        for name, fit in fits + [("the coarse alignment", self._fit_homography)]:
-            try:
-                pred = fit(ids, k, uv)
-            except FIT_FAILURES as exc:
-                self._note(f"{name} to {len(ids)} matches failed ({type(exc).__name__}: {exc})")
-                continue
-            if pred is not None:
-                return pred
-        return None
+            fits.append(("the DLT fit", self._fit_dlt))
+        preds = [p for p in (self._try(name, fit, ids, k, uv) for name, fit in fits) if p is not None]
+        if preds:
+            # the tighter of the two: the DLT's 11 parameters, fitted to matches that cover
+            # part of a field or to first-pass centres, can bound its predictions by hundreds
+            # of pixels where the pose's 7 (its IOP declared) hold them to a few
+            return min(preds, key=lambda p: float(np.median(p.err_px[np.isfinite(p.err_px)])))
+        return self._try("the coarse alignment", self._fit_homography, ids, k, uv)
+
+    def _try(self, name, fit, ids, k, uv):
+        """``fit(ids, k, uv)``, or None (noted) where it fails on these matches."""
+        try:
+            return fit(ids, k, uv)
+        except FIT_FAILURES as exc:
+            self._note(f"{name} to {len(ids)} matches failed ({type(exc).__name__}: {exc})")
+            return None
 
     def _note(self, text):
         if text not in self.notes:

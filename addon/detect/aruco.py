@@ -91,6 +91,15 @@ MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers
 QUIET_ZONE_CELLS = QUIET_CELLS   # the white cells around a marker's border (``target_geometry``)
 WINDOW_EXTRA_CELLS = 2 * QUIET_ZONE_CELLS + 2   # the ECC window: the quiet zone and one black cell on each side
 MASK_MARGIN_PX = 2.0             # a masked neighbour's blur reaches this far beyond its edge
+# ... where the neighbour is placed by the camera's footprints, which carry their own error
+# bound: the pixel filter's reach (Cycles' is 1.5 px wide), rounded up. 2 px took a small
+# marker's quiet zone and border edge on one side and biased it (0.22 px on a 16 px marker,
+# tests/detect/test_occlusion_fields.py; 0.065 px at 1 px)
+FOOTPRINT_BLUR_PX = 1.0
+# a marker whose window needs masks, with narrower cells than this, is biased by them: the masks
+# take a margin of a cell or more from its edges (benchmarks/occlusion_masks.py: masked markers
+# with 1.5-2 px cells 0.048 px in the median, 2.5-3 px 0.020, unmasked ones 0.013-0.023 at any size)
+MIN_MASKED_CELL_PX = 2.5
 BLUR_CELLS = 0.2                 # ... and a neighbour's square this far (in cells, both sides together)
 # a marker not found whose predicted image spans less of the full scale than this (5th to 95th
 # percentile; an emissive marker spans all of it) is below the frame's contrast
@@ -416,28 +425,33 @@ def _why_not_seen(pred, k, shape, cells):
 class Plan:
     """What the camera's footprints say of one marker: why it is not used (None: it is),
     the polygons (px, already grown) to mask out of its alignment window, the part of its
-    own footprint to keep valid inside them, and the masked objects' indices (so that two
-    plans can be compared)."""
+    own footprint to keep valid inside them, and the masked objects' indices."""
 
     why: str | None
     zones: tuple = ()
     keep: np.ndarray | None = None
     masked: frozenset = frozenset()
 
+    def key(self):
+        """What the alignment depends on: the reason, and the masks to 0.1 px."""
+        return (self.why, self.masked, tuple(tuple(np.round(z, 1).ravel()) for z in self.zones),
+                None if self.keep is None else tuple(np.round(self.keep, 1).ravel()))
+
     def same(self, other) -> bool:
-        return self.why == other.why and self.masked == other.masked
+        return self.key() == other.key()
 
 
-def _footprints_usable(pred, cells) -> bool:
-    """Whether ``pred``'s footprints are good enough to reason with: a fitted camera whose
-    error bounds are within a cell of the markers' images (the approximate camera's, tens
-    of pixels off, would call every neighbour an occluder)."""
+def _footprints_usable(pred) -> bool:
+    """Whether ``pred``'s footprints are good enough to reason with: a camera whose error
+    bounds are within half the markers' narrowest side, in the median (the approximate
+    camera's, tens of pixels off, would call every neighbour an occluder). A wide bound
+    excludes more markers than need be, never fewer: each overlap test takes it in."""
     if pred is None or pred.footprints is None:
         return False
     ok = np.isfinite(pred.uv[:, 0]) & np.isfinite(pred.err_px) & (pred.minor_px > 0)
     if not ok.any():
         return False
-    return float(np.median(pred.err_px[ok])) <= float(np.median(2 * pred.minor_px[ok])) / cells
+    return float(np.median(pred.err_px[ok])) <= float(np.median(pred.minor_px[ok]))
 
 
 def _scaled(P, c, factor):
@@ -453,7 +467,8 @@ def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
       the two predictions' bounds: where that one is nearer, it is hidden or partly hidden
       by it; at its depth, both are off;
     * a marker behind it (or beside it) whose image comes into its alignment window is
-      masked out there, its own footprint kept. Its edge profiles need no such test: they
+      masked out there, its own footprint kept, unless its cells are narrower than
+      MIN_MASKED_CELL_PX (the masks would take a cell from its edges). Its edge profiles need no such test: they
       end inside its own quiet zone, which a marker behind it cannot enter, and whatever
       lies beyond the quiet zone is no nearer to them than the black background of a
       marker alone."""
@@ -493,16 +508,21 @@ def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
         window = _scaled(F, c, (cells + WINDOW_EXTRA_CELLS) / q)
         zones, masked = [], set()
         near = tree.query_ball_point(c, float(np.linalg.norm(window - c, axis=1).max() + radius.max()
-                                              + MASK_MARGIN_PX + np.max(fp.object_err_px[finite]))) if tree else []
+                                              + FOOTPRINT_BLUR_PX + np.max(fp.object_err_px[finite]))) if tree else []
         for n in sorted(near):
             j = int(finite[n])
-            m = MASK_MARGIN_PX + float(fp.object_err_px[j])
+            m = FOOTPRINT_BLUR_PX + float(fp.object_err_px[j])
             if j != k and convex_overlap(window, hulls[j], m):
                 if j not in grown_zone:
                     grown_zone[j] = grow(hulls[j], m)
                 zones.append(grown_zone[j])
                 masked.add(j)
-        keep = shrink(F, MASK_MARGIN_PX + float(fp.target_err_px[k])) if zones else None
+        cell_px = 2.0 * float(pred.minor_px[k]) / cells
+        if zones and cell_px < MIN_MASKED_CELL_PX:
+            plans[int(i)] = Plan(f"too small to be measured with its neighbours masked out (cells of {cell_px:.1f} px "
+                                 f"at its narrowest, under {MIN_MASKED_CELL_PX:g})")
+            continue
+        keep = shrink(F, FOOTPRINT_BLUR_PX + float(fp.target_err_px[k])) if zones else None
         plans[int(i)] = Plan(None, tuple(zones), keep, frozenset(masked))
     return plans
 
@@ -591,24 +611,21 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     det.duplicated = sorted(dups)
     cells = d.markerSize + 2
     measure = _Measure(img, d, cells, chosen)
-    if _footprints_usable(pred, cells):
-        plans = occlusion_plans(pred, ids_expected, cells, img.shape)
-        uv, why = measure.run(plans)
-        final = _refit(model, ids_expected, uv)
-        if final is not None and _footprints_usable(final, cells):
-            again = occlusion_plans(final, ids_expected, cells, img.shape)
-            changed = sorted(i for i in chosen if not again[i].same(plans[i]))
-            if changed:
-                det.notes.append(f"markers {changed}: occlusion decided again with the camera refitted to the "
-                                 "aligned centres")
-                uv, why = measure.run(again)
-                final = _refit(model, ids_expected, uv)
-            plans = again
-        excluded = {i: p.why for i, p in plans.items() if p.why is not None}
-    else:
-        uv, why = measure.run(None)
-        final = _refit(model, ids_expected, uv)
-        excluded = {}
+    plans = occlusion_plans(pred, ids_expected, cells, img.shape) if _footprints_usable(pred) else None
+    uv, why = measure.run(plans)
+    final = _refit(model, ids_expected, uv)
+    # decided again from the camera refitted to the aligned centres, or decided first where the
+    # first pass's camera was too rough to reason with
+    if final is not None and _footprints_usable(final):
+        again = occlusion_plans(final, ids_expected, cells, img.shape)
+        changed = sorted(i for i in chosen if plans is None or not again[i].same(plans[i]))
+        if changed:
+            det.notes.append(f"markers {changed}: occlusion decided {'again ' if plans else ''}with the camera "
+                             "refitted to the aligned centres")
+            uv, why = measure.run(again)
+            final = _refit(model, ids_expected, uv)
+        plans = again
+    excluded = {} if plans is None else {i: p.why for i, p in plans.items() if p.why is not None}
     excluded.update(why)
     det.excluded = {int(i): excluded[int(i)] for i in ids_expected if int(i) in excluded
                     and int(i) not in det.duplicated}
@@ -686,7 +703,7 @@ class _Measure:
                 if p.why is not None:
                     why[i] = p.why
                 else:
-                    zones[i] = (p.zones, p.keep, ("plan", p.masked))
+                    zones[i] = (p.zones, p.keep, ("plan", p.key()))
         why.update(self._bent(why))
         uv = {}
         for i in self.chosen:
@@ -698,6 +715,7 @@ class _Measure:
                 self.cache[ck] = self._align(i, z, keep, grown_already=plans is not None)
             centre, how = self.cache[ck]
             if centre is None:
+                why[i] = how
                 continue
             uv[i] = centre
             if how == "diagonals":
@@ -732,7 +750,13 @@ class _Measure:
         centre = marker_centre_ecc(self.img, self.d, i, start, self.cells, mask)
         if centre is not None:
             return centre, "ecc"
-        return centre_from_diagonals(start), "diagonals"
+        if self.edges[i] is None:
+            # OpenCV's corners alone (a nested contour, at times) are off by tenths of a pixel
+            return None, "its edges could not be fitted and its pattern alignment did not converge"
+        centre = centre_from_diagonals(start)
+        if centre is None:
+            return None, "its pattern alignment did not converge and its corners' diagonals do not meet"
+        return centre, "diagonals"
 
     def notes(self):
         out = []

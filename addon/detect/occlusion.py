@@ -146,7 +146,8 @@ def clip(P, Q) -> np.ndarray:
                 out.append(p)
             if (fp >= 0) != (fq >= 0):
                 out.append(p + fp / (fp - fq) * (q - p))
-    return np.array(out).reshape(-1, 2) if len(out) >= 3 else np.zeros((0, 2))
+    out = np.array(out).reshape(-1, 2)
+    return out if len(out) >= 3 and _signed_area(out) > 0 else np.zeros((0, 2))   # touching only: none
 
 
 def _ccw(P):
@@ -173,10 +174,13 @@ def shrink(P, px) -> np.ndarray:
     out = P
     for k in range(len(P)):
         a, b = P[k], P[(k + 1) % len(P)]
-        e = b - a
-        n = np.array([-e[1], e[0]]) / np.linalg.norm(e)       # inwards for a counter-clockwise polygon
+        length = float(np.linalg.norm(b - a))
+        if length == 0:
+            continue
+        e = (b - a) / length
+        n = np.array([-e[1], e[0]])                           # inwards for a counter-clockwise polygon
         a2 = a + px * n
-        far = 4 * (np.ptp(P, axis=0).max() + px)
+        far = 4 * (np.ptp(P, axis=0).max() + px)              # the half-plane, as a quad beyond the polygon
         big = np.array([a2 - far * e, a2 + far * e, a2 + far * e + far * n, a2 - far * e + far * n])
         out = clip(out, big)
         if len(out) == 0:

@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dltlab import boards, fields, scene_file
+from dltlab import boards, fields, scene_file, target_geometry
 from dltlab.core import Eop, Iop, opk_from_rotation, rotation_from_opk
 from dltlab.core.dlt import dlt_from_orientation
 from dltlab.core.frames import project_to_pixels
@@ -163,7 +163,8 @@ def make_occluded_field(rng, index, samples):
     dist = float(rng.uniform(2, 6))
     image_px = float(rng.uniform(26, 40)) if kind == "aruco" else float(rng.uniform(10, 22))
     size = image_px * dist / f_px
-    extent = size * (8 / 6 if kind == "aruco" else 1.0)     # a marker with its quiet zone
+    # a marker with its quiet zone (DICT_4X4: 6 cells and one each side)
+    extent = size * ((6 + 2 * target_geometry.QUIET_CELLS) / 6 if kind == "aruco" else 1.0)
     spacing = extent * float(rng.uniform(1.2, 1.8))           # apart on their own level
     # the field spans about the frame's width at the field's distance, less along the tilt
     half_w = 0.42 * W * pitch * dist / c
@@ -252,7 +253,7 @@ def usable(sc):
         thick = ax[:, 1] / sc.pitch_mm >= MIN_SEMI_MINOR_PX
     else:   # the black square's half diagonal, quiet zone included (1 of 6 cells each side)
         d = np.linalg.norm(sc.eop.centre - sc.points, axis=1)
-        r = (sc.target_size * 8 / 6) / np.sqrt(2) * sc.iop.cx / d / sc.pitch_mm
+        r = target_geometry.marker_extent(sc) / np.sqrt(2) * sc.iop.cx / d / sc.pitch_mm
         _, ax = disc_image_ellipses(dlt_from_orientation(sc.iop, sc.eop), sc.points, sc.target_normals(),
                                     sc.target_size / 2)
         thick = 2 * ax[:, 1] / sc.pitch_mm >= MIN_DECODED_SIDE_PX

@@ -11,6 +11,10 @@ charuco-pair           two ChArUco boards at +-30 degrees (a 3-D field of chessb
 distorted-field        a wide-angle lens with Brown-Conrady distortion (k1 = -0.28; the
                        image corners move by tens of pixels): 80 discs on four depth levels
                        laid out over the whole distorted frame, corners included
+occluded-markers       108 ArUco markers on a 20 cm grid laid out on the ground, on three
+                       heights, seen by a skewed camera: nearer markers hide parts of farther ones
+oblique-markers        88 ArUco markers on three heights seen 48 degrees from their normal, the
+                       approximation 2.5 degrees and 4 % of the distance off: many hide others
 """
 
 import argparse
@@ -76,6 +80,56 @@ def distorted_field():
     }
 
 
+def occluded_markers():
+    """A grid laid out on the ground (not in image space): markers on three heights hide
+    parts of each other where the camera sees them side by side."""
+    rng = np.random.default_rng(1)
+    cam = {"xp_mm": 0.06, "yp_mm": -0.04, "cx_mm": 11.5, "cy_mm": 11.53, "alpha_rad": 0.004,
+           "X0": 0.3, "Y0": -0.9, "Z0": 4.2, "omega_deg": 12.0, "phi_deg": 4.0, "kappa_deg": 7.0,
+           "width_px": 1920, "height_px": 1280, "pixel_pitch_mm": 0.0048}
+    gx, gy = np.meshgrid(np.arange(12) * 0.2 - 1.1, np.arange(9) * 0.2 - 0.8)
+    XYZ = np.column_stack([gx.ravel(), gy.ravel(), rng.choice([0.0, 0.25, 0.5], gx.size)])
+    return {
+        "name": "occluded-markers",
+        "description": "108 ArUco markers (9 cm, DICT_4X4_250) on a 20 cm grid laid out on the ground, on three "
+                       "heights 0 to 0.5 m, seen from 4.2 m by a skewed 1920x1280 camera (alpha 0.004, cx != cy): "
+                       "nearer markers hide parts of farther ones.",
+        "camera": cam,
+        "targets": {"kind": "aruco", "size": 0.09, "normal": [0.0, 0.0, 1.0], "dictionary": "DICT_4X4_250",
+                    "points": fields.points_json(XYZ, decimals=4)},
+        "render": {"engine": "CYCLES", "seed": 0},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
+def oblique_markers():
+    """Seen 48 degrees from the markers' normal (omega 40, phi -30), with a rough
+    approximation: many markers hide parts of their neighbours."""
+    from dltlab.core import rotation_from_opk
+
+    rng = np.random.default_rng(2)
+    angles = (40.0, -30.0, -63.0)
+    C = rotation_from_opk(*np.radians(angles))[:, 2] * 1.5      # 1.5 m back along the optical axis
+    cam = {"xp_mm": 0.03, "yp_mm": 0.02, "cx_mm": 8.0, "cy_mm": 8.02, "alpha_rad": 0.0,
+           "X0": round(float(C[0]), 6), "Y0": round(float(C[1]), 6), "Z0": round(float(C[2]), 6),
+           "omega_deg": angles[0], "phi_deg": angles[1], "kappa_deg": angles[2],
+           "width_px": 1920, "height_px": 1280, "pixel_pitch_mm": 0.0048}
+    gx, gy = np.meshgrid(np.arange(11) * 0.1 - 0.5, np.arange(8) * 0.1 - 0.35)
+    XYZ = np.column_stack([gx.ravel(), gy.ravel(), rng.choice([0.0, 0.08, 0.16], gx.size)])
+    return {
+        "name": "oblique-markers",
+        "description": "88 ArUco markers (5 cm, DICT_4X4_250) on a 10 cm grid on three heights 0 to 0.16 m, seen "
+                       "48 degrees from their normal from 1.5 m by a 1920x1280 camera, the approximation 2.5 "
+                       "degrees and 4 % of the distance off: many markers hide parts of their neighbours.",
+        "camera": cam,
+        "targets": {"kind": "aruco", "size": 0.05, "normal": [0.0, 0.0, 1.0], "dictionary": "DICT_4X4_250",
+                    "points": fields.points_json(XYZ, decimals=4)},
+        "render": {"engine": "CYCLES", "seed": 0},
+        "approximate": {"angle_deg": 2.5, "position": 0.06, "seed": 3},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
 def skew_camera():
     rng = np.random.default_rng(5)
     pts = []
@@ -128,7 +182,8 @@ def charuco_pair():
 
 SCENES = {"seed-exp1": lambda: seed_scene_dict("exp1"), "seed-exp2": lambda: seed_scene_dict("exp2"),
           "closerange-aruco": closerange_aruco, "skew-camera": skew_camera, "charuco-pair": charuco_pair,
-          "distorted-field": distorted_field}
+          "distorted-field": distorted_field, "occluded-markers": occluded_markers,
+          "oblique-markers": oblique_markers}
 
 
 def main(argv=None):

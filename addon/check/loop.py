@@ -22,6 +22,7 @@ from . import analysis, observe, overlay, report
 from .stages import StageFailed, stage
 
 STAGING_PREFIX = ".dltlab-partial-"
+OUTPUTS = ("render.png", "overlay.png", "failure.txt")   # besides report.md and report.json, where there are any
 PLANAR_REFUSAL = (
     "the targets lie on one plane (a single ChArUco board): the 11-parameter DLT needs a 3-D field. A plane fixes "
     "only a homography (8 parameters): with the interior orientation known it gives the camera's pose by a space "
@@ -126,72 +127,84 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
             except StageFailed as exc:
                 failed = exc
         yield STAGES[4]
-
-        def build_report(analysis, **why):
-            return report.build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free, **why)
-
-        def write_outputs(rep, names):
-            rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
-            write_text(staging / "report.md", report.markdown(rep))
-            write_json(staging / "report.json", rep)
-            publish(staging, out_dir, names + ["report.md", "report.json"])
-            return rep
-
+        found = (sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, pred, staging)
         if failed is None:
             try:
                 with stage("report"):
-                    if a is None:
-                        # a valid scene whose targets cannot be matched: a failed check that shows why
-                        why = (f"only {len(det.ids)} of {len(sc.ids)} targets matched (the DLT needs "
-                               f"{MIN_VISIBLE}): missing {len(det.missing)}, ambiguous {len(det.ambiguous)}, "
-                               f"duplicated {len(det.duplicated)}, excluded {len(det.excluded)}; see overlay.png")
-                        rep = build_report(None, failed_because=why)
-                    else:
-                        rep = build_report(a)
-                    names = []
-                    if img is not None:
-                        uv_true = None if a is None else a["uv_true"]
-                        rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, uv_true, staging / "overlay.png",
-                                                                pred)
-                        names = ["render.png", "overlay.png"]
-                    return write_outputs(rep, names)
+                    rep, names = _outputs(*found, a)
+                    rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+                    md = report.markdown(rep)
             except StageFailed as exc:
                 failed = exc
-        rep = build_report(None, failed_because=str(failed), failure=failure_entry(failed))
-        # the render is kept even when reading it back is what failed: it is what to look at
-        names = ["failure.txt"] + (["render.png"] if (staging / "render.png").exists() else [])
-        if img is not None:
-            try:
-                with stage("report"):
-                    rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None, staging / "overlay.png", pred,
-                                                            no_estimate=f"{failed.stage} failed")
-                names.append("overlay.png")
-            except StageFailed:
-                pass    # the report says what failed; the overlay would only have pictured it
-        write_text(staging / "failure.txt", failure_text(failed, sc))
-        return write_outputs(rep, names)
+        if failed is not None:
+            rep, names = _failure_outputs(*found, failed)
+            rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+            md = _markdown(rep)
+        write_text(staging / "report.md", md)
+        write_json(staging / "report.json", rep)
+        publish(staging, out_dir, names + ["report.md", "report.json"])
+        return rep
     finally:
         shutil.rmtree(staging, ignore_errors=True)
 
 
-def failure_entry(failed):
-    """The report's ``failure``: the stage that raised, the exception's class and message."""
-    return {"stage": failed.stage, "error": type(failed.exc).__name__, "message": str(failed.exc)}
+def _outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, pred, staging, a):
+    """(the report, the files written besides it) of a run that got through its stages;
+    ``a`` None: too few targets matched for the DLT, a failed check that shows why."""
+    if a is None:
+        why = (f"only {len(det.ids)} of {len(sc.ids)} targets matched (the DLT needs {MIN_VISIBLE}): missing "
+               f"{len(det.missing)}, ambiguous {len(det.ambiguous)}, duplicated {len(det.duplicated)}, excluded "
+               f"{len(det.excluded)}; see overlay.png")
+        rep = report.build(sc, scene_path, model, det, None, truth_iop, truth_eop, noise_free, failed_because=why)
+    else:
+        rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
+    if img is None:
+        return rep, []
+    rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None if a is None else a["uv_true"],
+                                            staging / "overlay.png", pred)
+    return rep, ["render.png", "overlay.png"]
 
 
-def failure_text(failed, sc):
-    """failure.txt: the traceback, for a bug report; never printed, since the command's
-    stderr carries one line per problem. It is StageFailed's, chained to the original's:
-    the original's alone stops at the innermost stage, the chain goes on to the loop."""
-    return f"dltlab check, scene {sc.name}: {failed}\n\n" + "".join(traceback.format_exception(failed))
+def _failure_outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, pred, staging, failed):
+    """(the report, the files written besides it) of a run a stage of which raised: the
+    report names the stage, failure.txt keeps the traceback, the render is kept even when
+    reading it back is what failed, and the overlay pictures what was found. Each is made
+    so that a second failure (a bug in the report or the overlay) still leaves a report."""
+    entry = {"stage": failed.stage, "error": type(failed.exc).__name__, "message": str(failed.exc)}
+    try:
+        rep = report.build(sc, scene_path, model, det, None, truth_iop, truth_eop, noise_free,
+                           failed_because=str(failed), failure=entry)
+    except Exception:   # noqa: BLE001 - the report of a failure must not fail in turn
+        rep = {"scene": sc.name, "scene_file": str(scene_path) if scene_path else None, "pass": False,
+               "failures": [str(failed)], "failure": entry, "parameters": {}}
+    write_text(staging / "failure.txt", f"dltlab check, scene {sc.name}: {failed}\n\n"
+               + "".join(traceback.format_exception(failed)))
+    names = ["failure.txt"] + (["render.png"] if (staging / "render.png").exists() else [])
+    if img is not None:
+        try:
+            rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None, staging / "overlay.png", pred,
+                                                    no_estimate=f"{failed.stage} failed")
+            names.append("overlay.png")
+        except Exception:   # noqa: BLE001 - the report says what failed; the overlay would only picture it
+            pass
+    return rep, names
+
+
+def _markdown(rep):
+    """A failure's report.md; its first lines alone where the report module cannot format it."""
+    try:
+        return report.markdown(rep)
+    except Exception:   # noqa: BLE001 - the report of a failure must not fail in turn
+        return f"# dltlab check: {rep['scene']}\n\n**FAIL**: {'; '.join(rep['failures'])}\n"
 
 
 def publish(staging, out_dir, names):
     """Move finished files from ``staging`` into ``out_dir``, report.json last: its
     presence marks the output folder complete."""
-    if "failure.txt" not in names:
-        # an earlier run's, which beside this report would read as this run's
-        (Path(out_dir) / "failure.txt").unlink(missing_ok=True)
+    for n in OUTPUTS:
+        if n not in names:
+            # an earlier run's, which beside this report would read as this run's
+            (Path(out_dir) / n).unlink(missing_ok=True)
     ordered = [n for n in names if n != "report.json"] + [n for n in names if n == "report.json"]
     for n in ordered:
         os.replace(Path(staging) / n, Path(out_dir) / n)

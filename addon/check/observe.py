@@ -13,7 +13,10 @@ Refits, robust throughout:
   principal distance enters as the log of its scale, so no step can make it negative; a
   fit that ends with its scale beyond MAX_SCALE_FACTOR, a target it keeps behind the
   camera, or a median residual above DIVERGED_PX has diverged and is not used;
-* from ``DLT_MIN_MATCHES`` non-coplanar matches on: the 11-parameter DLT;
+* from ``DLT_MIN_MATCHES`` non-coplanar matches on: the 11-parameter DLT, where it bounds its
+  predictions within DLT_TRUSTED_BOUND_PX in the median; otherwise the pose fit too, and
+  the one with the tighter bounds predicts (a DLT fitted to part of a field, or to the
+  first pass's rough centres, can be off by hundreds of pixels elsewhere);
 * where neither fits (too few, degenerate, diverged): the coarse alignment, a plane
   homography taking the approximate camera's prediction onto the matches.
 Each fit then rejects a match whose residual exceeds OUTLIER_SIGMAS robust standard
@@ -57,7 +60,8 @@ DIVERGED_PX = 3.0         # ... as has one whose median residual is larger: dete
 # what a fit can fail with on matches that cannot determine it (a singular normal matrix, a
 # degenerate or reflected set, an IOP that validation refuses); anything else is a bug and
 # propagates to the check's stage handling
-FIT_FAILURES = (ValueError, np.linalg.LinAlgError, FloatingPointError)
+FIT_FAILURES = (InputError, np.linalg.LinAlgError)
+DLT_TRUSTED_BOUND_PX = 2.0   # a DLT bounding its predictions closer than this (median) needs no pose fit beside it
 OUTLINE_POINTS_DISTORTED = 4   # points per marker edge under a lens (it bends the edges)
 
 
@@ -167,7 +171,9 @@ class CameraModel(Model):
             bad = ~(np.isfinite(uv).all(axis=(1, 2)) & (z > 0).all(axis=1))
             uv[bad] = np.nan
             return uv, z
-        err = np.where(np.isfinite(err_px), err_px, np.inf)
+        # a bound a fit could not compute (near a lens's fold) is the widest it could
+        err = np.asarray(err_px, float)
+        err = np.where(np.isfinite(err), err, np.max(err[np.isfinite(err)], initial=0.0))
         uv, z = image(self.outline)
         if self.object_outline is None:
             return Footprints.of_targets(uv, z, err, self.object_names)
@@ -230,17 +236,21 @@ class CameraModel(Model):
             return self._approximate()
         k = np.array([self.index[i] for i in ids])
         uv = np.asarray(uv, float)
-        fits = [("the pose fit", self._fit_pose)]
+        preds = []
         # the DLT has no lens distortion: a distorted camera keeps the pose fit, which
         # projects through the declared distortion
         if len(ids) >= DLT_MIN_MATCHES and self.sc.dist is None:
-            fits.append(("the DLT fit", self._fit_dlt))
-        preds = [p for p in (self._try(name, fit, ids, k, uv) for name, fit in fits) if p is not None]
+            dlt = self._try("the DLT fit", self._fit_dlt, ids, k, uv)
+            if dlt is not None and _median_bound(dlt) <= DLT_TRUSTED_BOUND_PX:
+                return dlt
+            preds.append(dlt)
+        preds.append(self._try("the pose fit", self._fit_pose, ids, k, uv))
+        preds = [p for p in preds if p is not None]
         if preds:
             # the tighter of the two: the DLT's 11 parameters, fitted to matches that cover
             # part of a field or to first-pass centres, can bound its predictions by hundreds
             # of pixels where the pose's 7 (its IOP declared) hold them to a few
-            return min(preds, key=lambda p: float(np.median(p.err_px[np.isfinite(p.err_px)])))
+            return min(preds, key=_median_bound)
         return self._try("the coarse alignment", self._fit_homography, ids, k, uv)
 
     def _try(self, name, fit, ids, k, uv):
@@ -375,6 +385,10 @@ class CameraModel(Model):
         source = f"the coarse alignment of the approximate camera to {int(ok.sum())} matches"
         self._note(f"predictions from {source}")
         return Prediction(apply(first.uv), err, first.radius_px, first.minor_px, source=source, footprints=fp)
+
+
+def _median_bound(pred):
+    return float(np.median(pred.err_px[np.isfinite(pred.err_px)]))
 
 
 def detect_targets(sc, img):

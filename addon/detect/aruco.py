@@ -13,7 +13,8 @@ target point is found in two further steps:
      pattern's centre. Where ECC does not converge near the corners, the intersection of
      the edge-fitted corners' diagonals is used (exact under perspective, but it uses only
      the four outer edges, so a noisy render moves it more),
-     and the report's notes say so.
+     and the report's notes say so; where the edges could not be fitted either, the
+     marker is excluded (OpenCV's corners alone are off by tenths of a pixel).
 The accuracy of the whole is measured by ``benchmarks/accuracy.py`` (closerange-aruco).
 With a camera model (``dltlab check``), the markers are checked against it: an id read
 farther from its predicted centre than the prediction's reach is a misread (a contour
@@ -21,19 +22,25 @@ inside or around another marker) and ignored there; a marker the first pass miss
 looked for in a crop around its prediction, upscaled so that small markers decode; the
 robust refit of all centres (``check.observe``) excludes its outliers; and a marker still
 not found is excluded with its reason where the prediction puts it outside the frame, on
-its edge, behind the camera, or below MIN_DECODED_SIDE_PX (the limit measured by
-``benchmarks/aruco_min_size.py``). An id seen at two places is *duplicated* and dropped.
+its edge, not imaged, below MIN_DECODED_SIDE_PX (the limit measured by
+``benchmarks/aruco_min_size.py``) or below the frame's contrast, and is missing, with what
+the detector had near its prediction, otherwise. An id seen at two places is
+*duplicated* and dropped.
 
-A marker is excluded and reported when another marker's square reaches its edge
-profiles, another's quiet zone overlaps its square (one hides part of the other), the
-frame edge cuts its quiet zone, or its fitted edges are bent (their step positions lie
-off their lines by EDGE_BENT_FACTOR times the frame's median marker); these tests are made
-on OpenCV's corners and again on the edge-fitted ones. Otherwise a neighbour that
+Who hides whom: where the model's predictions carry footprints (``occlusion``) tight
+enough to reason with, ``occlusion_plans`` decides it for every expected marker, found or
+not: a marker a nearer one partly covers is excluded, the marker in front is aligned with
+the images of its neighbours (behind it or beside it) masked out of its window, and this
+is decided again with the camera refitted to the aligned centres. Without them (no model,
+or a camera too rough), a marker is excluded when another marker's square reaches its
+edge profiles or another's quiet zone overlaps its square (one hides part of the other,
+which cannot be told without depths), or the frame edge cuts its quiet zone; these tests
+are made on OpenCV's corners and again on the edge-fitted ones, and a neighbour that
 reaches only the rest of the refinement window (the ECC template: the square, the quiet
-zone and one cell of background) is masked out of the alignment, placed from its
-edge-fitted corners, since inside the window it biases the centre by tenths of a pixel.
-What masking leaves, with quiet zones that touch (markers 1.3 sides apart), is a few
-hundredths of a pixel, up to 0.1-0.2 px on some markers (README, ArUco markers).
+zone and one cell of background) is masked out, placed from its edge-fitted corners,
+since inside the window it biases the centre by tenths of a pixel. Either way a marker
+whose fitted edges are bent (their step positions off their lines by EDGE_BENT_FACTOR
+times the frame's median marker) is excluded.
 """
 
 from dataclasses import dataclass
@@ -45,10 +52,10 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ..target_geometry import QUIET_CELLS
 from .align import align_homography, apply
-from .correspondence import Model
+from .correspondence import NOT_IMAGED, Model
 from .detections import Detections
 from .edges import fit_line, intersect_lines, sample_profiles, step_edges
-from .occlusion import convex_overlap, grow, hidden_reason, overlaps, shrink
+from .occlusion import convex_overlap, frame_reason, grow, hidden_reason, overlaps, shrink
 
 MIN_EDGE_PX = 8            # a marker edge shorter than this gives too few profiles to fit
 EDGE_SPAN = (0.1, 0.9)     # profiles along the middle 80 % of an edge: the corners are blurred
@@ -88,17 +95,16 @@ MIN_DECODED_SIDE_PX = 12.0
 MIN_MARKER_DISTANCE_RATE = 0.01  # OpenCV 4.11 default 0.125 drops small markers next to a nested candidate
 
 
-QUIET_ZONE_CELLS = QUIET_CELLS   # the white cells around a marker's border (``target_geometry``)
-WINDOW_EXTRA_CELLS = 2 * QUIET_ZONE_CELLS + 2   # the ECC window: the quiet zone and one black cell on each side
+WINDOW_EXTRA_CELLS = 2 * QUIET_CELLS + 2   # the ECC window: the quiet zone and one black cell on each side
 MASK_MARGIN_PX = 2.0             # a masked neighbour's blur reaches this far beyond its edge
 # ... where the neighbour is placed by the camera's footprints, which carry their own error
 # bound: the pixel filter's reach (Cycles' is 1.5 px wide), rounded up. 2 px took a small
-# marker's quiet zone and border edge on one side and biased it (0.22 px on a 16 px marker,
-# tests/detect/test_occlusion_fields.py; 0.065 px at 1 px)
+# marker's quiet zone and border edge on one side and biased it by tenths of a pixel
+# (tests/detect/test_occlusion_fields.py::test_a_masked_small_marker_is_not_biased)
 FOOTPRINT_BLUR_PX = 1.0
 # a marker whose window needs masks, with narrower cells than this, is biased by them: the masks
 # take a margin of a cell or more from its edges (benchmarks/occlusion_masks.py: masked markers
-# with 1.5-2 px cells 0.048 px in the median, 2.5-3 px 0.020, unmasked ones 0.013-0.023 at any size)
+# with 1.5-2 px cells 0.043 px off in the median, 2.5-3 px 0.020, unmasked ones 0.010-0.024 at any size)
 MIN_MASKED_CELL_PX = 2.5
 BLUR_CELLS = 0.2                 # ... and a neighbour's square this far (in cells, both sides together)
 # a marker not found whose predicted image spans less of the full scale than this (5th to 95th
@@ -124,7 +130,7 @@ def neighbours(quads, cells, shape):
     H, W = shape
     ids = list(quads)
     position = {j: k for k, j in enumerate(ids)}
-    zones = {j: grown(quads[j], cells, 2 * QUIET_ZONE_CELLS) for j in ids}
+    zones = {j: grown(quads[j], cells, 2 * QUIET_CELLS) for j in ids}
     blurred = {j: grown(quads[j], cells, BLUR_CELLS) for j in ids}
     wins = {j: grown(quads[j], cells, WINDOW_EXTRA_CELLS) for j in ids}
     centres = np.array([quads[j].mean(axis=0) for j in ids]).reshape(-1, 2)
@@ -371,14 +377,6 @@ def _first_prediction(model, corners, found, index):
     return pred if pred is not None else model.predict([], np.zeros((0, 2)))
 
 
-def _align_marker(img, d, cells, i, start, zones):
-    """One marker's centre by ``marker_centre_ecc``, its neighbours' ``zones`` masked out."""
-    def mask(box):
-        x0, y0, x1, y1 = box
-        return neighbour_mask((y1 - y0, x1 - x0), zones, (x0, y0))
-    return marker_centre_ecc(img, d, i, start, cells, mask if zones else None)
-
-
 def _near_prediction(corners, found, pred, index):
     """The candidates whose centre lies within the prediction's reach of their id's
     predicted centre (its error bound and half the marker's side), and the ids of those
@@ -406,8 +404,8 @@ def _why_not_seen(pred, k, shape, cells):
     H, W = shape
     uv = pred.uv[k]
     if not np.all(np.isfinite(uv)):
-        return "behind the camera"
-    reach = np.sqrt(2.0) * pred.radius_px[k] * (cells + 2 * QUIET_ZONE_CELLS) / cells
+        return NOT_IMAGED
+    reach = np.sqrt(2.0) * pred.radius_px[k] * (cells + 2 * QUIET_CELLS) / cells
     if uv[0] + reach < -0.5 or uv[1] + reach < -0.5 or uv[0] - reach > W - 0.5 or uv[1] - reach > H - 0.5:
         return "outside the frame"
     if uv[0] - reach < -0.5 or uv[1] - reach < -0.5 or uv[0] + reach > W - 0.5 or uv[1] + reach > H - 0.5:
@@ -434,7 +432,7 @@ class Plan:
 
     def key(self):
         """What the alignment depends on: the reason, and the masks to 0.1 px."""
-        return (self.why, self.masked, tuple(tuple(np.round(z, 1).ravel()) for z in self.zones),
+        return (self.why, tuple(tuple(np.round(z, 1).ravel()) for z in self.zones),
                 None if self.keep is None else tuple(np.round(self.keep, 1).ravel()))
 
     def same(self, other) -> bool:
@@ -463,18 +461,20 @@ def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
     it was detected (module docstring):
 
     * not imaged, outside the frame, or its quiet zone cut by the frame edge: not used;
-    * another marker's image overlaps its footprint (black square and quiet zone) within
-      the two predictions' bounds: where that one is nearer, it is hidden or partly hidden
-      by it; at its depth, both are off;
-    * a marker behind it (or beside it) whose image comes into its alignment window is
-      masked out there, its own footprint kept, unless its cells are narrower than
-      MIN_MASKED_CELL_PX (the masks would take a cell from its edges). Its edge profiles need no such test: they
-      end inside its own quiet zone, which a marker behind it cannot enter, and whatever
-      lies beyond the quiet zone is no nearer to them than the black background of a
-      marker alone."""
+    * another marker's image overlaps its footprint (black square and quiet zone): where
+      that one is nearer, it is hidden or partly hidden by it; at its depth, both are off;
+    * a nearer marker whose image only comes within the two predictions' bounds of its
+      footprint may reach over its quiet zone, no farther than the bounds: where they are
+      wider than its quiet zone it may be partly hidden and is not used, otherwise that
+      marker is masked like the ones beside it;
+    * a marker behind it or beside it whose image comes into its alignment window is masked
+      out there, its own footprint kept, unless its cells are narrower than
+      MIN_MASKED_CELL_PX (the masks would take a cell from its edges). Its edge profiles
+      need no such test: they end inside its own quiet zone, which a marker behind it
+      cannot enter, and whatever lies beyond the quiet zone is no nearer to them than the
+      black background of a marker alone."""
     fp = pred.footprints
-    H, W = shape
-    q = cells + 2 * QUIET_ZONE_CELLS
+    q = cells + 2 * QUIET_CELLS
     over = overlaps(fp)
     hulls = [fp.object_hull(j) for j in range(len(fp.object_px))]
     centres = np.array([h.mean(axis=0) if len(h) else (np.nan, np.nan) for h in hulls]).reshape(-1, 2)
@@ -482,47 +482,54 @@ def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
     radius = np.array([np.linalg.norm(hulls[j] - centres[j], axis=1).max() if len(hulls[j]) else 0.0
                        for j in range(len(hulls))])
     tree = cKDTree(centres[finite]) if len(finite) else None
+    reach = float(radius.max(initial=0.0) + FOOTPRINT_BLUR_PX + np.max(fp.object_err_px[finite], initial=0.0))
     plans, grown_zone = {}, {}
     for k, i in enumerate(ids_expected):
         F = fp.target_hull(k)
         if len(F) == 0:
-            plans[int(i)] = Plan("behind the camera")
+            plans[int(i)] = Plan(NOT_IMAGED)
+            continue
+        edge = frame_reason(F, shape, "quiet zone")
+        if edge:
+            plans[int(i)] = Plan(edge)
             continue
         c = F.mean(axis=0)
-        if F[:, 0].max() < -0.5 or F[:, 1].max() < -0.5 or F[:, 0].min() > W - 0.5 or F[:, 1].min() > H - 0.5:
-            plans[int(i)] = Plan("outside the frame")
-            continue
-        if F.min() < 0 or F[:, 0].max() > W - 1 or F[:, 1].max() > H - 1:
-            plans[int(i)] = Plan("its quiet zone is cut by the frame edge")
-            continue
+        err_k = float(fp.target_err_px[k])
+        cell_px = 2.0 * float(pred.minor_px[k]) / cells
         square = _scaled(F, c, cells / q)
-        front = [o for o in over[k] if o.order == "front"]
-        if front:
-            best = max(front, key=lambda o: o.covered)
-            plans[int(i)] = Plan(hidden_reason(fp, best, core=square))
-            continue
-        same = [o for o in over[k] if o.order == "same"]
-        if same:
-            plans[int(i)] = Plan(f"its image overlaps {fp.object_names[same[0].obj]}'s at the same depth")
+        why = None
+        for o in sorted(over[k], key=lambda o: -o.covered):
+            name = fp.object_names[o.obj]
+            if o.covered > 0 and o.order == "front":
+                why = hidden_reason(fp, o, core=square)
+            elif o.covered > 0 and o.order == "same":
+                why = f"its image overlaps {name}'s at the same depth"
+            elif o.order == "front" and err_k + float(fp.object_err_px[o.obj]) > QUIET_CELLS * cell_px:
+                why = (f"{name}, nearer, is within the predictions' bounds "
+                       f"({err_k + float(fp.object_err_px[o.obj]):.1f} px) of its image, more than its quiet "
+                       "zone: it may be partly hidden")
+            if why:
+                break
+        if why:
+            plans[int(i)] = Plan(why)
             continue
         window = _scaled(F, c, (cells + WINDOW_EXTRA_CELLS) / q)
         zones, masked = [], set()
-        near = tree.query_ball_point(c, float(np.linalg.norm(window - c, axis=1).max() + radius.max()
-                                              + FOOTPRINT_BLUR_PX + np.max(fp.object_err_px[finite]))) if tree else []
+        near = tree.query_ball_point(c, float(np.linalg.norm(window - c, axis=1).max() + reach + err_k)) if tree else []
         for n in sorted(near):
             j = int(finite[n])
             m = FOOTPRINT_BLUR_PX + float(fp.object_err_px[j])
-            if j != k and convex_overlap(window, hulls[j], m):
+            # the window is placed from this marker's own prediction: its bound counts too
+            if j != k and convex_overlap(window, hulls[j], m + err_k):
                 if j not in grown_zone:
                     grown_zone[j] = grow(hulls[j], m)
                 zones.append(grown_zone[j])
                 masked.add(j)
-        cell_px = 2.0 * float(pred.minor_px[k]) / cells
         if zones and cell_px < MIN_MASKED_CELL_PX:
             plans[int(i)] = Plan(f"too small to be measured with its neighbours masked out (cells of {cell_px:.1f} px "
                                  f"at its narrowest, under {MIN_MASKED_CELL_PX:g})")
             continue
-        keep = shrink(F, FOOTPRINT_BLUR_PX + float(fp.target_err_px[k])) if zones else None
+        keep = shrink(F, FOOTPRINT_BLUR_PX + err_k) if zones else None
         plans[int(i)] = Plan(None, tuple(zones), keep, frozenset(masked))
     return plans
 
@@ -644,11 +651,12 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
             i = int(i)
             if i in uv or i in det.excluded or i in det.duplicated:
                 continue
-            why = _why_not_seen(pred, index[i], img.shape, cells) or _low_contrast(img, pred, index[i])
+            why = _why_not_seen(pred, index[i], img.shape, cells) or (
+                _low_contrast(img, pred, index[i]) if _footprints_usable(pred) else None)
             if why:
                 det.excluded[i] = why
             else:
-                det.reasons[i] = _why_missing(pred, index[i], rejected, i in chosen)
+                det.reasons[i] = _why_missing(pred, index[i], rejected)
     order = [i for i in ids_expected if int(i) in uv]
     det.ids = order
     det.uv = np.array([uv[int(i)] for i in order], dtype=float).reshape(-1, 2)
@@ -793,11 +801,9 @@ def _low_contrast(img, pred, k):
     return None
 
 
-def _why_missing(pred, k, rejected, decoded):
+def _why_missing(pred, k, rejected):
     """Why a marker that should have been seen is missing: what the detector had near its
     prediction."""
-    if decoded:
-        return "found, but no centre could be measured (its edges or pattern could not be fitted)"
     reach = float(pred.err_px[k] + pred.radius_px[k])
     near = [c for c in (rejected or ()) if np.linalg.norm(c.reshape(4, 2).mean(axis=0) - pred.uv[k]) <= reach]
     if near:

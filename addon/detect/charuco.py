@@ -41,8 +41,9 @@ from ..core.distortion import as_distortion, distort
 from ..core.distortion import undistort as undistort_normalised
 from .align import align_homography, apply
 from .aruco import MIN_MARKER_DISTANCE_RATE
+from .correspondence import NOT_IMAGED
 from .detections import Detections
-from .occlusion import hidden_reason, overlaps
+from .occlusion import frame_reason, hidden_reason, overlaps
 
 CORNER_PATCH_SQUARES = 0.75  # the patch reaches 3/4 of a square around the corner (measured: see the benchmark)
 # 12 iterations against a template at half the raster's resolution: as accurate as 40 at
@@ -254,9 +255,8 @@ def explain_charuco(det, ids_expected, pred, shape) -> Detections:
     to the corners found (``pred``, with footprints: each corner's alignment patch and each
     board's outline, ``occlusion``): a corner whose patch another board's image overlaps
     where that board is nearer is hidden (found or not: a found one is dropped); a corner
-    not found is behind the camera, outside the frame, or its patch cut by the frame edge;
+    not found is not imaged, outside the frame, or its patch cut by the frame edge;
     otherwise OpenCV's detector did not return it. Without a prediction, only the last."""
-    H, W = shape
     hidden, where = {}, {}
     fp = None if pred is None else pred.footprints
     if fp is not None:
@@ -265,12 +265,9 @@ def explain_charuco(det, ids_expected, pred, shape) -> Detections:
             if front:
                 hidden[ids_expected[k]] = hidden_reason(fp, max(front, key=lambda o: o.covered))
             P = fp.target_hull(k)
-            if len(P) == 0:
-                where[ids_expected[k]] = "behind the camera"
-            elif P[:, 0].max() < -0.5 or P[:, 1].max() < -0.5 or P[:, 0].min() > W - 0.5 or P[:, 1].min() > H - 0.5:
-                where[ids_expected[k]] = "outside the frame"
-            elif P.min() < 0 or P[:, 0].max() > W - 1 or P[:, 1].max() > H - 1:
-                where[ids_expected[k]] = "its alignment patch is cut by the frame edge"
+            why = NOT_IMAGED if len(P) == 0 else frame_reason(P, shape, "alignment patch")
+            if why:
+                where[ids_expected[k]] = why
     keep = [k for k, i in enumerate(det.ids) if i not in hidden]
     for i in det.ids:
         if i in hidden:

@@ -59,6 +59,8 @@ class Footprints:
         return self._planes[key]
 
     def object_hull(self, j):
+        if self.object_px is self.target_px:        # the targets are the objects (``of_targets``)
+            return self.target_hull(j)
         key = ("oh", j)
         if key not in self._planes:
             self._planes[key] = hull(self.object_px[j])
@@ -231,7 +233,7 @@ def overlaps(fp: Footprints, extra_px=0.0) -> list:
     """For every target k, [Overlap] for each object (not its own) whose image, grown by the
     two predictions' error bounds and ``extra_px``, meets the target's footprint; an
     unimaged target has none."""
-    N, M = len(fp.target_px), len(fp.object_px)
+    N = len(fp.target_px)
     tc, tr, tok = _bounds(fp.target_px)
     oc, orad, ook = _bounds(fp.object_px)
     out = [[] for _ in range(N)]
@@ -247,7 +249,7 @@ def overlaps(fp: Footprints, extra_px=0.0) -> list:
         cands = tree.query_ball_point(tc[k], tr[k] + reach + fp.target_err_px[k] + extra_px)
         for c in sorted(cands):
             j = int(oidx[c])
-            if j == fp.target_object[k] or j >= M:
+            if j == fp.target_object[k]:
                 continue
             tol = float(fp.target_err_px[k] + fp.object_err_px[j] + extra_px)
             if np.linalg.norm(tc[k] - oc[j]) > tr[k] + orad[j] + tol:
@@ -262,6 +264,19 @@ def overlaps(fp: Footprints, extra_px=0.0) -> list:
                 region = np.vstack([P, Q])
             out[k].append(Overlap(j, order_at(fp, k, j, region), a / max(area(P), TOUCH_AREA_PX2)))
     return out
+
+
+def frame_reason(P, shape, part) -> str | None:
+    """Why a footprint (an image polygon) cannot be used whole in a frame of ``shape`` (H, W):
+    "outside the frame" where it lies wholly beyond the pixels' edges, "its ``part`` is cut
+    by the frame edge" where it leaves the span of the pixel centres (0 to W - 1, 0 to
+    H - 1), else None."""
+    H, W = shape
+    if P[:, 0].max() < -0.5 or P[:, 1].max() < -0.5 or P[:, 0].min() > W - 0.5 or P[:, 1].min() > H - 0.5:
+        return "outside the frame"
+    if P.min() < 0 or P[:, 0].max() > W - 1 or P[:, 1].max() > H - 1:
+        return f"its {part} is cut by the frame edge"
+    return None
 
 
 def hidden_reason(fp: Footprints, overlap: Overlap, core=None) -> str:

@@ -118,20 +118,34 @@ def test_a_stage_that_raises_is_a_failed_check_not_bad_input(tmp_path, monkeypat
 
 @pytest.mark.blender
 @pytest.mark.parametrize("exc_type", INJECTED)
-def test_a_pose_fit_that_raises_never_exits_2(tmp_path, monkeypatch, capfd, exc_type):
-    """The pose fit predicts a distorted camera's targets (the DLT refit has no lens). It may
-    fall back to another prediction (exit 0 or 1) or fail the detection stage; never exit 2."""
+def test_a_pose_fit_that_fails_falls_back_to_the_coarse_alignment(tmp_path, monkeypatch, capfd, exc_type):
+    """The pose fit predicts a distorted camera's targets (the DLT refit has no lens). Where
+    it fails on its matches (what a fit can fail with: InputError, LinAlgError) the
+    predictions come from the coarse alignment of the approximate camera, the report's
+    notes say so, and the check goes on to pass."""
     pytest.importorskip("bpy")
     calls = _inject(monkeypatch, "dltlab.check.observe.CameraModel._fit_pose", exc_type)
     out = tmp_path / "out"
     rc, captured = _check(capfd, _scene(tmp_path, distortion={"k1": -0.05}), out)
     assert calls, "the pose fit was never called: the injection did not take effect"
-    assert rc in (0, 1), captured.err[-2000:]
-    assert (out / "render.png").exists() and (out / "overlay.png").exists()
+    assert rc == 0, captured.err[-2000:]
     rep = json.loads((out / "report.json").read_text())
-    assert rep["pass"] is (rc == 0)
-    if rc == 1:
-        _assert_failed_in(out, captured, "detection", exc_type)
+    notes = rep["targets"]["notes"]
+    assert any(n.startswith("the pose fit to") and f"failed ({exc_type.__name__}: injected" in n for n in notes)
+    assert any("coarse alignment of the approximate camera" in n for n in notes)
+    assert "Traceback" not in captured.err and not (out / "failure.txt").exists()
+
+
+@pytest.mark.blender
+def test_a_pose_fit_that_raises_a_bug_is_a_failed_detection(tmp_path, monkeypatch, capfd):
+    """Anything else a fit raises is a bug of ours, not a fit that failed: the detection
+    stage fails (exit 1, failure.txt), never exit 2."""
+    pytest.importorskip("bpy")
+    calls = _inject(monkeypatch, "dltlab.check.observe.CameraModel._fit_pose", TypeError)
+    out = tmp_path / "out"
+    rc, captured = _check(capfd, _scene(tmp_path, distortion={"k1": -0.05}), out)
+    assert calls and rc == 1, captured.err[-2000:]
+    _assert_failed_in(out, captured, "detection", TypeError)
 
 
 @pytest.mark.blender

@@ -79,7 +79,7 @@ def test_markers_that_cannot_be_seen_are_excluded_with_their_reason():
     assert det.missing == [absent]
     assert det.excluded[outside] == "outside the frame"
     assert det.excluded[cut] == "cut by the frame edge"
-    assert det.excluded[behind] == "behind the camera"
+    assert det.excluded[behind] == "not imaged (behind the camera, or beyond the lens's fold)"
     assert det.excluded[small].startswith("too small to decode: 6.0 px across at its narrowest")
     assert f"{MIN_DECODED_SIDE_PX:g} px" in det.excluded[small]
 

@@ -8,6 +8,7 @@ is checked against computations that share nothing with it: scipy's convex hull,
 linear programming, dense point sampling and a pinhole camera written out by hand.
 """
 
+import dataclasses
 import functools
 
 import cv2
@@ -18,11 +19,13 @@ from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
 from dltlab import scene_file, target_geometry
-from dltlab.check.observe import detect_targets
+from dltlab.check.observe import CameraModel, detect_targets
 from dltlab.core.dlt import dlt_from_orientation
 from dltlab.core.frames import comparator_to_pixel, project_to_pixels
 from dltlab.core.targets import disc_image_centres, disc_image_ellipses
+from dltlab.detect import detect_aruco
 from dltlab.detect import occlusion as occ
+from dltlab.detect.aruco import polygon_mask
 
 WRONG_PX = 1.0
 
@@ -174,6 +177,9 @@ def test_rendered_markers_read_as_their_ids_in_blenders_orientation():
 
 
 def _assert_every_unused_has_a_reason(sc, det):
+    groups = [list(det.ids), list(det.excluded), list(det.missing), list(det.ambiguous), list(det.duplicated)]
+    flat = [i for g in groups for i in g]
+    assert len(flat) == len(set(flat)), f"a target in two groups: {groups}"
     unused = det.unused()
     assert not set(det.ids) & set(unused)
     missing = [i for i in sc.ids if i not in det.ids and not (i in unused and unused[i][1].strip())]
@@ -456,14 +462,30 @@ def test_overlaps_same_plane_and_error_bounds():
 MASKED_MAX_PX = 0.1
 
 
+class _RoughFirstFit(CameraModel):
+    """The check's camera model whose first fit (to the first pass's markers) bounds its
+    predictions 50 times wider: too rough for the footprints to be reasoned with."""
+
+    def predict(self, ids, uv):
+        p = super().predict(ids, uv)
+        if p is not None and len(ids) and not getattr(self, "fitted", False):
+            self.fitted = True
+            fp = dataclasses.replace(p.footprints, target_err_px=50 * p.footprints.target_err_px,
+                                     object_err_px=50 * p.footprints.object_err_px, _planes={})
+            return dataclasses.replace(p, err_px=50 * p.err_px, footprints=fp)
+        return p
+
+
 def test_occlusion_is_decided_where_the_first_prediction_is_rough():
-    """ArUco field 10 (tilt 41 deg): the first pass's camera (a pose fit to 6 markers, median
-    bound 6.0 px) is too rough to reason with; its refit to the aligned centres (1.5 px) is
-    not. Deciding from the refit only, markers 109, 135, 106 and 235, partly hidden by 27,
-    30, 32 and 121, were used once, up to 0.34 px off."""
-    sc, det = _detected("aruco", 10)
+    """Where the first pass's camera is too rough to reason with, the camera refitted to the
+    aligned centres decides who hides whom (field 10: without that, markers 109, 135, 106
+    and 235, partly hidden by 27, 30, 32 and 121, were used, up to 0.34 px off)."""
+    sc, img = _field("aruco", 10)
+    det = detect_aruco(img, sc.dictionary, sc.ids, _RoughFirstFit(sc))
+    assert any(n.endswith("occlusion decided with the camera refitted to the aligned centres") for n in det.notes)
     assert not _used_behind_another(sc, det)
     assert _errors(sc, det, _truth(sc)).max() < ARUCO_MAX_PX
+    _assert_every_unused_has_a_reason(sc, det)
 
 
 def test_no_wrong_match_on_a_field_seen_to_the_horizon():
@@ -484,12 +506,38 @@ def _error_of(sc, det, marker):
     return float(np.linalg.norm(det.uv[det.ids.index(marker)] - _truth(sc)[sc.ids.index(marker)]))
 
 
-def test_a_marker_is_aligned_with_the_refitted_cameras_masks():
-    """Field 1 without the size limit, marker 28 (14 px at its narrowest, in front of marker
-    11, whose image covers 65 % of its footprint): aligned with the first plan's masks (the
-    first pass's wider bound) it was 0.29 px off; with the refitted camera's, 0.077 px."""
-    sc, det = _detected("aruco", 1, sizes_in_range=False)
-    assert _error_of(sc, det, 28) < MASKED_MAX_PX
+def test_markers_are_aligned_with_the_refitted_cameras_masks(monkeypatch):
+    """Every used marker whose final plan masks neighbours was last aligned with that plan's
+    masks, not the first pass's (made with its wider bound): field 1 without the size
+    limit, where marker 28 was 0.29 px off with the first plan's masks, 0.077 px with the
+    refitted camera's (it is now too small for masks: excluded with that reason)."""
+    from dltlab.detect import aruco
+
+    sc, img = _field("aruco", 1, sizes_in_range=False)
+    plans, masks = [], {}
+    orig_plans, orig_ecc = aruco.occlusion_plans, aruco.marker_centre_ecc
+
+    def spy_plans(*args):
+        plans.append(orig_plans(*args))
+        return plans[-1]
+
+    def spy_ecc(img_, d, marker_id, corners, cells, mask=None):
+        masks[int(marker_id)] = mask
+        return orig_ecc(img_, d, marker_id, corners, cells, mask)
+    monkeypatch.setattr(aruco, "occlusion_plans", spy_plans)
+    monkeypatch.setattr(aruco, "marker_centre_ecc", spy_ecc)
+    det = detect_aruco(img, sc.dictionary, sc.ids, CameraModel(sc))
+    assert len(plans) == 2
+    first, final = plans
+    changed = [i for i in det.ids if final[int(i)].zones and not final[int(i)].same(first[int(i)])]
+    assert changed, "no marker's masks changed with the refit: the test shows nothing here"
+    box = (0, 0, img.shape[1], img.shape[0])
+    for i in changed:
+        p = final[int(i)]
+        want = polygon_mask(img.shape, p.zones, (0, 0), p.keep)
+        assert np.array_equal(masks[int(i)](box), want), i
+    assert 28 not in det.ids
+    assert det.excluded[28].startswith("too small to be measured with its neighbours masked out")
 
 
 def test_a_masked_small_marker_is_not_biased():

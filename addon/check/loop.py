@@ -161,7 +161,7 @@ def _outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, 
     if img is None:
         return rep, []
     rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None if a is None else a["uv_true"],
-                                            staging / "overlay.png", pred)
+                                            staging / "overlay.png", pred, gated=sc.target_kind == "disc")
     return rep, ["render.png", "overlay.png"]
 
 
@@ -183,7 +183,8 @@ def _failure_outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_fre
     if img is not None:
         try:
             rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None, staging / "overlay.png", pred,
-                                                    no_estimate=f"{failed.stage} failed")
+                                                    no_estimate=f"{failed.stage} failed",
+                                                    gated=sc.target_kind == "disc")
             names.append("overlay.png")
         except Exception:   # noqa: BLE001 - the report says what failed; the overlay would only picture it
             pass

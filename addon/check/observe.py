@@ -395,14 +395,19 @@ def detect_targets(sc, img):
     """(Detections in pixels of the scene's targets in ``img``, the last Prediction or
     None). Every declared target that is not used is listed with its reason."""
     model = CameraModel(sc)
-    if sc.target_kind == "aruco":
-        det, pred = detect_aruco(img, sc.dictionary, sc.ids, model), None
-    elif sc.target_kind == "charuco":
-        det = detect_charuco(img, sc.boards, sc.dictionary, sc.ids, undistort=_declared_undistortion(sc))
-        pred = model.predict(det.ids, det.uv) if len(det.ids) >= model.min_matches else None
-        det = explain_charuco(det, sc.ids, pred, img.shape)
-    else:
+    if sc.target_kind == "disc":
         det, pred = detect_discs(img, sc.ids, model)
+    else:
+        if sc.target_kind == "aruco":
+            det = detect_aruco(img, sc.dictionary, sc.ids, model)
+        else:
+            det = detect_charuco(img, sc.boards, sc.dictionary, sc.ids, undistort=_declared_undistortion(sc))
+        # the camera of what was found: it explains the corners not used, and the overlay
+        # marks every target not used where it puts it
+        pred = model.predict(det.ids, det.uv) if len(det.ids) >= model.min_matches else None
+        if sc.target_kind == "charuco":
+            det = explain_charuco(det, sc.ids, pred, img.shape)
+        pred = model.predict([], np.zeros((0, 2))) if pred is None else pred
     det.notes.extend(model.notes)
     return det, pred
 

@@ -29,10 +29,13 @@ def _pt(p):
     return int(round(p[0])), int(round(p[1]))
 
 
-def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX, no_estimate="too few matches"):
+def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX, no_estimate="too few matches",
+            gated=True):
     """Draw the check's view on ``img`` and write it to ``path``. ``uv_true`` (for det.ids)
-    is None when the check failed before the estimate (``no_estimate`` says why). Returns
-    the residual magnification (1 without residuals)."""
+    is None when the check failed before the estimate (``no_estimate`` says why). ``pred``
+    places the targets not used; its gates are drawn where the targets were matched by
+    them (``gated``: discs; coded targets carry their ids). Returns the residual
+    magnification (1 without residuals)."""
     disp = np.clip(np.sqrt(np.clip(img, 0, 1)) * 255 * DISPLAY_GAIN, 0, 255).astype(np.uint8)
     rgb = cv2.cvtColor(disp, cv2.COLOR_GRAY2BGR)
     H, W = img.shape
@@ -41,7 +44,7 @@ def overlay(img, ids, det, uv_true, path, pred=None, max_arrow_px=MAX_ARROW_PX, 
     for b in det.blobs:
         cv2.circle(rgb, _pt(b), 2 * s, GREY, -1, cv2.LINE_AA)
     index = {pid: k for k, pid in enumerate(ids)}
-    if pred is not None:
+    if pred is not None and gated:
         g = gates(pred)
         for k, p in enumerate(pred.uv):
             if np.isfinite(p[0]) and np.isfinite(g[k]):

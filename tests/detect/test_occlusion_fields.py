@@ -546,3 +546,20 @@ def test_a_masked_small_marker_is_not_biased():
     ``aruco.FOOTPRINT_BLUR_PX`` (1 px) leaves them, 0.065 px."""
     sc, det = _detected("aruco", 9, sizes_in_range=False)
     assert _error_of(sc, det, 111) < MASKED_MAX_PX
+
+
+def test_the_overlay_marks_every_marker_not_used_where_the_camera_puts_it(tmp_path):
+    """overlay.png (``check.overlay``) marks the excluded markers in orange at the camera's
+    prediction (the camera of the markers found: coded targets have no gates to draw)."""
+    from dltlab.check import overlay
+
+    sc, img = _field("aruco", ARUCO_SEEDS[1])
+    det, pred = detect_targets(sc, img)
+    hidden = [i for i, why in det.excluded.items() if "hidden by" in why]
+    assert hidden and pred is not None
+    overlay.overlay(img, sc.ids, det, None, tmp_path / "overlay.png", pred, gated=False)
+    bgr = cv2.imread(str(tmp_path / "overlay.png")).astype(int)
+    orange = (bgr[..., 0] < 40) & (abs(bgr[..., 1] - 140) < 40) & (bgr[..., 2] > 200)
+    for i in hidden:
+        u, v = np.round(pred.uv[sc.ids.index(i)]).astype(int)
+        assert orange[max(0, v - 8):v + 9, max(0, u - 8):u + 9].any(), i

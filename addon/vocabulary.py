@@ -19,6 +19,9 @@ EOP_KEYS = ("X0", "Y0", "Z0", "omega_deg", "phi_deg", "kappa_deg")
 PARAMS = IOP_KEYS + EOP_KEYS
 DIST_KEYS = ("k1", "k2", "p1", "p2", "k3")   # lens distortion, OpenCV's (dimensionless)
 _ANGLES = ("omega", "phi", "kappa")
+# core's parameter names (``core.resection``) under this vocabulary's keys
+KEY_OF = {"xp": "xp_mm", "yp": "yp_mm", "cx": "cx_mm", "cy": "cy_mm", "alpha": "alpha_rad",
+          **{k: k for k in ("X0", "Y0", "Z0", *DIST_KEYS)}, **{f"{a}_rad": f"{a}_deg" for a in _ANGLES}}
 
 
 def iop_values(iop: Iop) -> dict:
@@ -43,12 +46,7 @@ def dist_values(dist) -> dict:
 
 def std_values(std: dict) -> dict:
     """A refinement's standard deviations (core's names, radians) under PARAMS keys."""
-    out = {"xp_mm": std["xp"], "yp_mm": std["yp"], "cx_mm": std["cx"], "cy_mm": std["cy"],
-           "alpha_rad": std["alpha"], "X0": std["X0"], "Y0": std["Y0"], "Z0": std["Z0"]}
-    for a in _ANGLES:
-        out[f"{a}_deg"] = math.degrees(std[f"{a}_rad"])
-    out.update({k: std[k] for k in DIST_KEYS if k in std})
-    return out
+    return {KEY_OF[n]: (math.degrees(s) if n.endswith("_rad") else s) for n, s in std.items() if n in KEY_OF}
 
 
 def iop_from_values(v: dict) -> Iop:

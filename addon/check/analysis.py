@@ -22,7 +22,7 @@ from ..core.dlt import dlt_from_orientation
 from ..core.frames import comparator_to_pixel, pixel_to_comparator, project_to_pixels
 from ..core.resection import DIST_NAMES, IOP_NAMES
 from ..core.targets import disc_centroid_offsets, disc_image_centres, disc_image_centroids, eccentricity
-from . import report
+from . import projection, report
 from .stages import stage
 
 ECCENTRICITY_PASSES = 2   # the correction moves the DLT by far less than the noise after two
@@ -30,15 +30,19 @@ CENTRAL_FRACTION = 0.5    # a distorted camera's DLT start: targets within half 
 CENTRAL_MIN_TARGETS = 12  # ... or at least this many of the nearest
 
 
-def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True, truth_dist=None) -> dict:
+def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True, truth_dist=None,
+            projection_depth=None) -> dict:
     """Estimate, decompose and refine from pixel observations ``uv`` (N, 2) of targets
     ``ids``; compare with the truth (``truth_dist``: the lens distortion Blender rendered,
-    None for none). Returns the analysis part of the report."""
+    None for none), over the whole frame too (``projection``, at ``projection_depth``
+    along the optical axis, default the targets' median). Returns the analysis part of
+    the report, with ``projection_map`` (``projection.ProjectionMap``) for the figures."""
     index = [sc.ids.index(i) for i in ids]
     X = sc.points[index]
     xy = pixel_to_comparator(uv, sc.width_px, sc.height_px, sc.pitch_mm)
     if sc.dist is not None or truth_dist is not None:
-        return _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity)
+        return _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity,
+                                  projection_depth)
     with stage("DLT"):
         est = estimate_dlt(X, xy, method="normalized", ids=ids)
     ecc_px = np.zeros((len(ids), 2))
@@ -58,7 +62,7 @@ def analyse(sc, ids, uv, truth_iop, truth_eop, correct_eccentricity=True, truth_
     start = methods["closed_form"]
     with stage("refinement"):
         ref = refine(X, xy, start.iop(), start.eop())
-    return _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, None)
+    return _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, None, projection_depth)
 
 
 def central_targets(sc, xy) -> np.ndarray:
@@ -72,7 +76,8 @@ def central_targets(sc, xy) -> np.ndarray:
     return np.sort(order[:n])
 
 
-def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity):
+def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity,
+                       projection_depth=None):
     """A distorted camera (README, "The check on a distorted camera"): the DLT, which has no
     distortion, is estimated from the central targets only and decomposed; from its closed
     form the collinearity refinement frees the five IOP and k1, k2, p1, p2, k3 on every
@@ -108,7 +113,7 @@ def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, 
             bias = disc_image_centroids(ref.iop, ref.eop, ref.dist, X, normals, r) - ell
         bias_px = float(np.linalg.norm(bias, axis=1).max() / sc.pitch_mm)
     uv = comparator_to_pixel(xy, sc.width_px, sc.height_px, sc.pitch_mm) - off_px
-    a = _result(sc, ids, X, uv, est, methods, ref, off_px, truth_iop, truth_eop, truth_dist)
+    a = _result(sc, ids, X, uv, est, methods, ref, off_px, truth_iop, truth_eop, truth_dist, projection_depth)
     if bias_px is not None:
         a["disc_centroid_bias_max_px"] = bias_px
     a["dlt"]["targets"] = [ids[k] for k in central]
@@ -118,7 +123,7 @@ def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, 
     return a
 
 
-def _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, truth_dist):
+def _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, truth_dist, projection_depth=None):
     """The analysis dict from the estimate, the decompositions and the refinement; ``uv``
     are the observations as corrected (px)."""
     truth = vocabulary.camera_values(truth_iop, truth_eop)
@@ -132,12 +137,16 @@ def _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, tru
     uv_true = project_to_pixels(X, truth_iop, truth_eop, sc.width_px, sc.height_px, sc.pitch_mm, truth_dist).uv
     res = uv - uv_true
     cn = condition_numbers(est.L)
+    with stage("projection"):
+        pm = projection.projection_map(sc, ref, truth_iop, truth_eop, truth_dist, X, projection_depth)
     return {
         "parameters": rows,
         "methods": {m: {"iop": vocabulary.camera_values(d.iop(), d.eop())} for m, d in methods.items()},
         "dlt": {"L": est.L.tolist(), "method": est.method, "sigma0_px": est.sigma0 / sc.pitch_mm,
                 "condition_number": est.condition_number, "warnings": est.warnings},
-        "refinement": {"sigma0_px": ref.sigma0 / sc.pitch_mm, "free": list(ref.free)},
+        "refinement": {"sigma0_px": ref.sigma0 / sc.pitch_mm, "free": list(ref.free),
+                       "correlation": {"names": [vocabulary.KEY_OF[n] for n in ref.free],
+                                       "matrix": np.round(ref.correlation(), 6).tolist()}},
         "conditioning": {"normal_angles_deg": {k: float(v) for k, v in normal_angles_deg(est.L).items()},
                          "cond_D": float(cn["cond_D"]), "cond_D_unit_rows": float(cn["cond_D_unit_rows"])},
         "residuals": [{"id": i, "du_px": float(r[0]), "dv_px": float(r[1])} for i, r in zip(ids, res)],
@@ -145,5 +154,7 @@ def _result(sc, ids, X, uv, est, methods, ref, ecc_px, truth_iop, truth_eop, tru
         "eccentricity_correction_max_px": float(np.linalg.norm(ecc_px, axis=1).max()),
         "detection_rms_uncorrected_px": float(np.sqrt(((res + ecc_px) ** 2).sum(1).mean())),
         "detection_max_px": float(np.linalg.norm(res, axis=1).max()),
+        "projection": pm.summary(),
+        "projection_map": pm,
         "uv_true": uv_true,
     }

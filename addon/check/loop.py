@@ -48,7 +48,7 @@ def with_render_overrides(sc, engine=None, samples=None, adaptive_threshold=None
 
 
 def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, scene_obj=None,
-              engine=None, samples=None, adaptive_threshold=None):
+              engine=None, samples=None, adaptive_threshold=None, projection_depth=None):
     """Run the whole loop in a fresh Blender scene; returns the report dict
     (``report["pass"]``). Raises InputError for bad input, SetupError for a broken
     environment."""
@@ -65,7 +65,8 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
                    f"{sc.width_px}x{sc.height_px} px, {sc.engine} {report.render_text(report.render_settings(sc))}")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
     bscene, cam = build.fresh_scene(sc)
-    return finish(check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0),
+    return finish(check_steps(sc, bscene, cam, out_dir, noise_free=noise_free, scene_path=scene_path, t0=t0,
+                              projection_depth=projection_depth),
                   progress)
 
 
@@ -79,7 +80,7 @@ def finish(steps, progress=False):
         _log(progress, msg)
 
 
-def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=None):
+def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=None, projection_depth=None):
     """The loop on a Blender scene that already holds ``sc``'s camera and targets, as a
     generator: it yields a progress message (starting with one of STAGES) before each
     stage and returns the report (StopIteration.value). Closing it early (Esc in the
@@ -123,7 +124,8 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
             try:
                 with stage("estimation"):
                     a = analysis.analyse(sc, det.ids, det.uv, truth_iop, truth_eop,
-                                         correct_eccentricity=not noise_free, truth_dist=truth_dist)
+                                         correct_eccentricity=not noise_free, truth_dist=truth_dist,
+                                         projection_depth=projection_depth)
             except StageFailed as exc:
                 failed = exc
         yield STAGES[4]

@@ -12,6 +12,7 @@ import math
 
 from ..core.dlt import dlt_from_orientation
 from ..core.rotation import wrap_angle
+from . import projection
 
 
 def compare(truth, declared, recovered, sigma, sigma_factor):
@@ -31,11 +32,16 @@ def compare(truth, declared, recovered, sigma, sigma_factor):
 
 
 def failures(sc, analysis, noise_free):
-    """The pass rule: one line per failed condition (empty: the check passes)."""
+    """The pass rule: one line per failed condition (empty: the check passes). Beside the
+    parameters and (for rendered observations) the detection RMS, the projection over the
+    frame (``projection``: an honest sigma, and the camera right where it was observed;
+    the noise-free loop is exact to rounding, where neither test means anything)."""
     out = [f"{k}: |error| {abs(r['error']):.3g} > {sc.sigma_factor} x sigma {r['sigma']:.3g}"
            for k, r in analysis["parameters"].items() if not r["pass"]]
     if not noise_free and analysis["detection_rms_px"] > sc.detection_rms_px:
         out.append(f"detection RMS {analysis['detection_rms_px']:.4f} px > {sc.detection_rms_px} px")
+    if not noise_free and "projection_map" in analysis:
+        out += projection.failures(analysis["projection_map"], analysis["detection_rms_px"])
     return out
 
 
@@ -65,7 +71,7 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
         "origin": sc.origin.tolist(),
         "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
         **({"failure": failure} if failure else {}),
-        **{k: v for k, v in analysis.items() if k != "uv_true"},
+        **{k: v for k, v in analysis.items() if k not in ("uv_true", "projection_map")},
     }
 
 
@@ -106,6 +112,8 @@ def markdown(rep):
         return "\n".join(lines)
     lines += [f"Detection residuals against the true projection: RMS {rep['detection_rms_px']:.4f} px, "
               f"max {rep['detection_max_px']:.4f} px (tolerance {rep['tolerances']['detection_rms_px']} px).", "",
+              f"Projection: {projection.text(rep['projection'])} (at depth {rep['projection']['depth']:.6g}; "
+              f"{rep['projection']['within_3sigma_fraction']:.3f} of the grid within 3 sigma).", "",
               "| parameter | truth (Blender) | declared | recovered | error | sigma | error/sigma |",
               "|---|---|---|---|---|---|---|"]
     for k, r in rep["parameters"].items():

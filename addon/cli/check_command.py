@@ -1,18 +1,24 @@
 """``dltlab check``: the Blender closed loop on one scene."""
 
+import math
+
 from ..errors import EXIT_FAIL, EXIT_OK, InputError
 from .output import emit
 
 
 def cmd_check(args):
-    from ..check import loop
+    from ..check import loop, projection
 
     if args.samples is not None and args.samples < 1:
         raise InputError(f"--samples must be >= 1; got {args.samples}")
     if args.adaptive_threshold is not None and not 0 <= args.adaptive_threshold <= 1:
         raise InputError(f"--adaptive-threshold must be in [0, 1] (0: off); got {args.adaptive_threshold}")
+    depth = args.projection_depth
+    if depth is not None and not (math.isfinite(depth) and depth > 0):
+        raise InputError(f"--projection-depth must be a finite distance > 0; got {depth}")
     rep = loop.run_check(args.scene, args.out, noise_free=args.noise_free, progress=True,
-                         engine=args.engine, samples=args.samples, adaptive_threshold=args.adaptive_threshold)
+                         engine=args.engine, samples=args.samples, adaptive_threshold=args.adaptive_threshold,
+                         projection_depth=depth)
     if args.json:
         emit(rep)
     else:
@@ -25,6 +31,7 @@ def cmd_check(args):
             print(f"  {e['status']} {e['id']}: {e['reason']}")
         if "detection_rms_px" in rep:
             print(f"detection RMS {rep['detection_rms_px']:.4f} px, max {rep['detection_max_px']:.4f} px")
+            print(projection.text(rep["projection"]))
             print(f"  {'parameter':<10} {'truth':>16} {'recovered':>16} {'error':>11} {'sigma':>10} {'err/sig':>8}")
         for k, r in rep["parameters"].items():
             print(f"  {k:<10} {r['truth']:16.8f} {r['recovered']:16.8f} {r['error']:+11.3e} "

@@ -90,6 +90,9 @@ def build_parser():
                    help="override the scene's sample count (with adaptive sampling, the most)")
     c.add_argument("--adaptive-threshold", type=float, metavar="T",
                    help="override the scene's Cycles adaptive-sampling noise threshold (0: off)")
+    c.add_argument("--projection-depth", type=float, metavar="D",
+                   help="the depth (ground units, along the optical axis) at which the recovered camera's "
+                        "projection is judged over the frame (default: the used targets' median)")
     c.set_defaults(func=cmd_check)
 
     ds = sub.add_parser("dataset", help="render a synthetic dataset with exact ground truth "

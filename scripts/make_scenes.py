@@ -15,6 +15,9 @@ occluded-markers       108 ArUco markers on a 20 cm grid laid out on the ground,
                        heights, seen by a skewed camera: nearer markers hide parts of farther ones
 oblique-markers        88 ArUco markers on three heights seen 48 degrees from their normal, the
                        approximation 2.5 degrees and 4 % of the distance off: many hide others
+distorted-oblique      a lens (k1 -0.22, k2 0.09, p1, p2) and 117 discs on four heights seen
+                       obliquely, covering the frame's middle only: the lens is unobserved in
+                       the corners
 """
 
 import argparse
@@ -130,6 +133,34 @@ def oblique_markers():
     }
 
 
+def distorted_oblique():
+    """A ground grid seen obliquely through a distorted lens: its image covers the middle of
+    the frame, and the lens is left unobserved in the corners (the projection block shows
+    what that costs there)."""
+    from dltlab.core import rotation_from_opk
+
+    rng = np.random.default_rng(7)
+    angles = (14.0, -11.0, 33.0)
+    C = rotation_from_opk(*np.radians(angles))[:, 2] * 2.2 + np.array([0.0, 0.0, 0.3])
+    cam = {"xp_mm": 0.02, "yp_mm": -0.015, "cx_mm": 5.6, "cy_mm": 5.605, "alpha_rad": 0.0,
+           "X0": round(float(C[0]), 6), "Y0": round(float(C[1]), 6), "Z0": round(float(C[2]), 6),
+           "omega_deg": angles[0], "phi_deg": angles[1], "kappa_deg": angles[2],
+           "width_px": 1920, "height_px": 1280, "pixel_pitch_mm": 0.0048,
+           "distortion": {"k1": -0.22, "k2": 0.09, "p1": 0.0006, "p2": -0.0004}}
+    gx, gy = np.meshgrid(np.linspace(-0.75, 0.75, 13), np.linspace(-0.45, 0.45, 9))
+    XYZ = np.column_stack([gx.ravel(), gy.ravel(), rng.choice([0.0, 0.1, 0.2, 0.3], gx.size)])
+    return {
+        "name": "distorted-oblique",
+        "description": "A lens (OpenCV's k1 -0.22, k2 0.09, p1, p2) and 117 discs (2.5 cm) on a 1.5 x 0.9 m "
+                       "ground grid on four heights, seen obliquely from 2.2 m by a 1920x1280 camera: the discs "
+                       "cover the middle of the frame, and the lens is unobserved in its corners.",
+        "camera": cam,
+        "targets": {"kind": "disc", "size": 0.025, "normal": [0.0, 0.0, 1.0], "points": fields.points_json(XYZ, 1, 4)},
+        "render": {"engine": "CYCLES", "seed": 0},
+        "origin": [0.0, 0.0, 0.0],
+    }
+
+
 def skew_camera():
     rng = np.random.default_rng(5)
     pts = []
@@ -183,7 +214,7 @@ def charuco_pair():
 SCENES = {"seed-exp1": lambda: seed_scene_dict("exp1"), "seed-exp2": lambda: seed_scene_dict("exp2"),
           "closerange-aruco": closerange_aruco, "skew-camera": skew_camera, "charuco-pair": charuco_pair,
           "distorted-field": distorted_field, "occluded-markers": occluded_markers,
-          "oblique-markers": oblique_markers}
+          "oblique-markers": oblique_markers, "distorted-oblique": distorted_oblique}
 
 
 def main(argv=None):

@@ -19,9 +19,12 @@ $(STAMP): requirements.txt pyproject.toml
 check: $(STAMP)
 	$(BIN)/dltlab check --out out/check
 
-# The linter first (a few seconds), then every test, Blender renders included.
+# The linter first (a few seconds), then the documentation site (mkdocs.yml; --strict turns a
+# broken link, a missing anchor or a page left out into a failure), then every test,
+# Blender renders included.
 test: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mkdocs build --strict --site-dir build/site
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
@@ -31,6 +34,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/detection_suite.py
 	$(BIN)/python benchmarks/aruco_crowd.py
 	$(BIN)/python benchmarks/render_efficiency.py
+	$(BIN)/python benchmarks/occlusion_masks.py
+	$(BIN)/python benchmarks/projection_frame.py
 
 tables: $(STAMP)
 	$(BIN)/dltlab tables

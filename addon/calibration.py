@@ -2,7 +2,7 @@
 ``cameras.txt``, to and from the scene file's camera block (pure: no bpy; cv2 only for
 FileStorage).
 
-Conventions (README, "Calibration files"):
+Conventions (docs/calibration.md, "Conventions"):
 
 * ``Intrinsics`` is a camera in OpenCV's pixel terms: K (fx, s, u0; fy, v0), u right,
   v down, the first pixel's centre at (0, 0); the image size; OpenCV's distortion.

@@ -33,10 +33,10 @@ TARGET_KINDS = ("disc", "aruco", "charuco")
 CAMERA_MODELS = ("auto", "native", "custom")
 CUSTOM_CAMERA_ENGINE = "CYCLES"     # the only engine that runs Blender's custom (OSL) camera
 DEFAULT_DICTIONARY = "DICT_4X4_250"
-# Defaults of the optional blocks (README, "Scene files").
+# Defaults of the optional blocks (docs/check.md, "Scene files").
 # The render's sampling when a scene gives neither samples nor a threshold: Cycles' adaptive
 # sampling, the fastest setting that benchmarks/render_efficiency.py finds as accurate as 64
-# fixed samples on every shipped scene (README, "Render settings"; a threshold of 0.01 with at
+# fixed samples on every shipped scene (docs/benchmarks/check.md, "Render settings"; a threshold of 0.01 with at
 # most 64 samples was faster but less accurate on seed-exp1's discs).
 DEFAULT_SAMPLES = 128
 DEFAULT_ADAPTIVE_THRESHOLD = 0.005

@@ -11,7 +11,9 @@ through the command itself (wall time, render call, the share outside the render
 The sampling is each scene's own (the shipped scenes give none: the defaults, Cycles'
 adaptive sampling, ``scene_file.DEFAULT_*``), then fixed 16 and 64 samples and Workbench.
 ``render_s`` and ``outside_s`` are the check's own ``timing_s``: the render call, and the
-rest of the run (scene build, detection, estimation, report, overlay).
+rest of the run (scene build, detection, estimation, report, overlay). A run with the
+default arguments (not --quick) writes the detection RMS table into
+docs/benchmarks/check.md (``_docs.write_table``).
 """
 
 import argparse
@@ -27,6 +29,11 @@ from dltlab.check import loop, report
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["seed-exp1", "seed-exp2", "closerange-aruco", "skew-camera"]
+# the docs table's rows and columns (docs/benchmarks/check.md, "Accuracy")
+SCENE_LABELS = {"seed-exp1": "seed-exp1 (discs)", "seed-exp2": "seed-exp2 (discs)",
+                "closerange-aruco": "closerange-aruco (120 markers)", "skew-camera": "skew-camera (discs, OSL camera)"}
+CONFIG_LABELS = {("CYCLES", None): "default", ("CYCLES", 16): "Cycles 16", ("CYCLES", 64): "Cycles 64",
+                 ("BLENDER_WORKBENCH", 1): "Workbench"}
 
 
 def run(name, engine, samples, noise_free=False):
@@ -45,6 +52,7 @@ def main(argv=None):
     print(f"{'scene':<18} {'engine':<18} {'sampling':<50} {'targets':>8} {'det_rms_px':>10} {'det_max_px':>10} "
           f"{'render_s':>8} {'outside_s':>9}  pass")
     details = []
+    rms = {}                 # (scene, engine, samples): detection RMS px, for the docs table
     for name in SCENES:
         sc = scene_file.load(ROOT / "scenes" / f"{name}.json")
         for engine, samples in configs:
@@ -59,6 +67,7 @@ def main(argv=None):
                   f"{rep['detection_rms_px']:>10.4f} {rep['detection_max_px']:>10.4f} {ts['render']:8.2f} "
                   f"{ts['outside_render']:9.2f}  {rep['pass']}")
             details.append((name, engine, how, rep))
+            rms[name, engine, samples] = rep["detection_rms_px"]
     print("\nparameter errors (recovered - Blender truth) and error/sigma")
     for name, engine, samples, rep in details:
         print(f"-- {name}, {engine} {samples}: " + ("PASS" if rep["pass"] else "FAIL " + "; ".join(rep["failures"])))
@@ -89,7 +98,21 @@ def main(argv=None):
     render = rep["timing_s"]["render"]
     print(f"   wall {wall:.2f} s, render call {render:.2f} s, outside the render {wall - render:.2f} s "
           f"({100 * (wall - render) / wall:.1f} %), pass {rep['pass']}")
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/check", "accuracy", docs_table(rms, configs))
     return 0
+
+
+def docs_table(rms, configs):
+    """The detection RMS per scene and sampling, as docs/benchmarks/check.md shows it; a
+    scene a configuration skipped (Workbench on the OSL camera) says why."""
+    from _docs import markdown_table
+
+    rows = [[SCENE_LABELS.get(name, name)] + [f"{rms[name, e, s]:.4f}" if (name, e, s) in rms
+                                              else "– (the OSL camera is Cycles only)" for e, s in configs]
+            for name in SCENES]
+    return markdown_table(["scene"] + [CONFIG_LABELS[c] for c in configs], rows)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,8 @@ distance between neighbouring marker centres in marker sides: at 1.3 the quiet z
 cell each side) touch, at 2.2 a neighbour lies outside the alignment window.
 
 Per spacing it prints matched / excluded, and the RMS, median, 90th percentile, largest
-and mean error vector of the centres (px). About 60 s on 2 cores.
+and mean error vector of the centres (px); a run with the default arguments writes that
+table into docs/benchmarks/detection.md (``_docs.write_table``). About 60 s on 2 cores.
 
     python benchmarks/aruco_crowd.py [--spacings 1.3 1.6 2.2] [--samples 16]
 """
@@ -64,6 +65,7 @@ def main(argv=None):
 
     print(f"{'spacing':>7} {'markers':>7} {'matched':>7} {'excluded':>8} {'rms':>7} {'median':>7} {'p90':>7} "
           f"{'max':>7}  mean (u, v) px")
+    table = []               # the docs table's rows: the lines printed
     with tempfile.TemporaryDirectory() as tmp:
         for sp in a.spacings:
             data = field(sp, a.samples)
@@ -79,6 +81,13 @@ def main(argv=None):
             print(f"{sp:7.2f} {len(sc.ids):7d} {len(det.ids):7d} {len(det.excluded):8d} "
                   f"{np.sqrt(np.mean(n ** 2)):7.4f} {np.median(n):7.4f} {np.percentile(n, 90):7.4f} {n.max():7.4f}"
                   f"  ({e[:, 0].mean():+.4f}, {e[:, 1].mean():+.4f})", flush=True)
+            table.append([f"{sp:g}", len(det.ids), len(det.excluded), *(f"{x:.4f}" for x in (
+                np.sqrt(np.mean(n ** 2)), np.median(n), np.percentile(n, 90), n.max()))])
+    from _docs import documented_run, markdown_table, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/detection", "aruco-crowd", markdown_table(
+            ["spacing (sides)", f"matched / {COLS * ROWS}", "excluded", "RMS px", "median", "90th pct", "max"],
+            table))
     return 0
 
 

@@ -43,7 +43,7 @@ About 450 s on 2 cores (--quick: fewer sides and placements, about 170 s).
 
     python benchmarks/aruco_min_size.py [--quick] [--seed 0]
 
-The figures are in the README (ArUco markers); the run prints them.
+The figures are in docs/benchmarks/detection.md (ArUco markers); the run prints them.
 
 The last line is ``min_marker_side_px=S``: S_all for the settings dltlab uses,
 fronto-parallel markers, alone, without a prediction; the lines before it give the

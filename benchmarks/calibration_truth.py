@@ -15,8 +15,8 @@ MARGIN_PX inside its edges, and the scene (with its distortion) validates. Defau
 settings (``scene_file.sampling``).
 
 Corners: dltlab's (``detect_charuco``, pattern alignment) and OpenCV's own
-(``CharucoDetector``, ``det.raw_uv``, biased by about half a pixel: README, "ChArUco
-corners"). A calibration user has no true camera, so dltlab's consistency test (a board's
+(``CharucoDetector``, ``det.raw_uv``, biased by about half a pixel: docs/benchmarks/detection.md,
+"ChArUco corners"). A calibration user has no true camera, so dltlab's consistency test (a board's
 image is a homography) cannot be given the lens; it is skipped (CONSISTENCY_FLOOR_PX set to
 infinity for the benchmark's detection: a floor of 3 px still refused 11 good corners of 264
 on 3 views, the outermost, which matter most for the distortion). The corners that do not
@@ -28,7 +28,7 @@ Truth in OpenCV's terms: K from ``core.frames.opencv_camera`` (first pixel centr
 OpenCV's), the coefficients as the scene declares them. For each view count and each of
 fx, fy, cx, cy, k1, k2, p1, p2, k3 it prints OpenCV's error against the truth, its own
 sigma (``stdDeviationsIntrinsics``) and the ratio; then plots |error| and sigma against
-the number of views (``benchmarks/results/calibration_truth.png``). Two controls on
+the number of views (``docs/images/calibration_truth.png``). Two controls on
 dltlab's corners: their true projections ("exact", which OpenCV must reproduce to
 rounding) and the true projections plus Gaussian noise of dltlab's RMS against the truth
 ("noise", where OpenCV's sigma must hold), so that what is left between them and dltlab's
@@ -38,7 +38,9 @@ the benchmark also runs the two passes a user would: calibrate, detect again wit
 calibration's lens (``detect_charuco(..., undistort=(K, dist))`` refines each corner in
 undistorted pixels and distorts it back), calibrate again ("dltlab2"; no truth used). The
 last line: ``max_abs_error_over_sigma_40_views=...`` (dltlab's two passes); the line
-before it gives the single pass.
+before it gives the single pass. A run with the default arguments (any --plot) writes the
+tables of dltlab's two passes, its single pass, OpenCV's corners and the noise control into
+docs/benchmarks/calibration.md (``_docs.write_table``).
 
     python benchmarks/calibration_truth.py [--views 5 10 20 40] [--width 1280] [--seed 0]
 """
@@ -61,7 +63,7 @@ from dltlab.detect import charuco, read_image
 from dltlab.detect.charuco import detect_charuco
 
 ROOT = Path(__file__).resolve().parents[1]
-PLOT = ROOT / "benchmarks" / "results" / "calibration_truth.png"
+PLOT = ROOT / "docs" / "images" / "calibration_truth.png"
 NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")
 CORNERS = {"dltlab": "dltlab's refined corners", "dltlab2": "dltlab's corners refined again in the lens of "
                                                                      "the first calibration (two passes)",
@@ -318,7 +320,30 @@ def main(argv=None):
     for w in ("exact", "noise", "opencv", "dltlab"):
         print(f"max_abs_error_over_sigma_{n}_views_{w}={worst[w]:.2f}")
     print(f"max_abs_error_over_sigma_{n}_views={worst['dltlab2']:.2f}")
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a, ignore=("plot",)):
+        write_table("benchmarks/calibration", "calibration-two-passes", docs_table(res["dltlab2"], t))
+        write_table("benchmarks/calibration", "calibration-one-pass", docs_table(res["dltlab"], t))
+        write_table("benchmarks/calibration", "calibration-opencv", docs_table(res["opencv"], t))
+        write_table("benchmarks/calibration", "calibration-noise", docs_table(res["noise"], t))
     return 0
+
+
+def docs_table(results, t):
+    """``table``'s figures as docs/benchmarks/calibration.md shows them: per view count the
+    reprojection RMS and, per parameter, error ± OpenCV's sigma (|error| / sigma), the ratio
+    in bold above 4."""
+    from _docs import markdown_table
+
+    rows = []
+    for n_views, (est, sig, rms) in results.items():
+        cells = []
+        for k, (ei, si) in enumerate(zip(est - t, sig)):
+            r = f"{abs(ei) / si:.1f}"
+            r = f"**{r}**" if abs(ei) / si > 4 else r
+            cells.append(f"{ei:+.3f} ± {si:.3f} ({r})" if k < 4 else f"{ei:+.1e} ± {si:.1e} ({r})")
+        rows.append([n_views, f"{rms:.4f}", *cells])
+    return markdown_table(["views", "RMS px", *NAMES], rows)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ first pixel's centre at 0); the bias column shows it.
 
 Then, on the same renders, dltlab's alignment at other ECC settings (iterations, template
 resolution as a fraction of the board raster): the RMS and the detection seconds of each,
-beside the shipped ``detect.charuco.ECC_ITERATIONS`` and ``TEMPLATE_FACTOR``.
+beside the shipped ``detect.charuco.ECC_ITERATIONS`` and ``TEMPLATE_FACTOR``. A run with
+the default arguments writes the pooled RMS and bias table into
+docs/benchmarks/detection.md (``_docs.write_table``).
 
     python benchmarks/charuco_accuracy.py [--samples 16 64] [--random 2]
 """
@@ -75,6 +77,7 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     scenes = [("charuco-pair", base)] + [(f"random-{k}", random_poses(base, rng)) for k in range(a.random)]
     renders = []
+    all_scenes = {}          # (samples, method): the pooled errors, for the docs table
     with tempfile.TemporaryDirectory() as tmp:
         for samples in a.samples:
             pooled = {}
@@ -92,8 +95,31 @@ def main(argv=None):
                     pooled.setdefault(method, []).append(e)
             for method, es in pooled.items():
                 print(f"all scenes     {samples:3d} samples  {method:<28} {stats(np.concatenate(es))}")
+                all_scenes[samples, method] = np.concatenate(es)
     ecc_settings(renders)
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/detection", "charuco-accuracy", docs_table(all_scenes, a.samples))
     return 0
+
+
+def docs_table(errors, samples):
+    """Every method's RMS and bias over all scenes per sample count, as
+    docs/benchmarks/detection.md shows them ("ChArUco corners")."""
+    from _docs import markdown_table
+
+    labels = {"opencv": f"OpenCV {'.'.join(cv2.__version__.split('.')[:2])} `CharucoDetector`",
+              "opencv+cornerSubPix": "OpenCV's, then `cornerSubPix` (3×3)",
+              "dltlab (pattern alignment)": "dltlab (pattern alignment)"}
+    rows = []
+    for method, label in labels.items():
+        row = [label]
+        for s in samples:
+            e = errors[s, method]
+            rms = np.sqrt((np.linalg.norm(e, axis=1) ** 2).mean())
+            row += [f"{rms:.4f}", f"({e[:, 0].mean():+.3f}, {e[:, 1].mean():+.3f})".replace("-", "−")]
+        rows.append(row)
+    return markdown_table(["corners"] + [h for s in samples for h in (f"{s} samples RMS", "bias")], rows)
 
 
 def ecc_settings(renders):

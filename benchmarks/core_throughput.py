@@ -7,6 +7,8 @@ then times, in one run:
         Python loop (decomposition alone, no estimation).
 It prints both times, the maximum relative differences of K, R and the perspective
 centre, and as its last line speedup_vs_cv2=<cv2 time per camera / ours per camera>.
+A run with the default arguments then writes the projection and intersection table into
+docs/benchmarks/core.md (``_docs.write_table``).
 
 Before that last line, two more comparisons, each timed against cv2 in the same run
 (interleaved, best of --repeat), in points per second:
@@ -30,6 +32,7 @@ Before that last line, two more comparisons, each timed against cv2 in the same 
 
 import argparse
 import os
+import re
 import time
 
 import cv2
@@ -115,11 +118,20 @@ def main():
     print(f"max relative difference: K {dK:.2e}, R {dR:.2e}, perspective centre {dC:.2e}")
     ok = max(dK, dR, dC) <= 1e-9
     print(f"results equal to 1e-9 relative: {'yes' if ok else 'NO'}")
-    ok &= projection_line(a.proj_points, a.repeat, rng)
-    ok &= intersection_line(a.tri_points, a.repeat, rng)
-    ok &= distorted_intersection_line(a.tri_points, a.repeat, rng)
+    lines = [projection_line(a.proj_points, a.repeat, rng), intersection_line(a.tri_points, a.repeat, rng),
+             distorted_intersection_line(a.tri_points, a.repeat, rng)]     # (ok, the docs table's rows)
+    ok &= all(line_ok for line_ok, _ in lines)
     print(f"speedup_vs_cv2={t_cv / t_ours:.2f}")
+    from _docs import documented_run, markdown_table, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/core", "core-batches", markdown_table(
+            ["batch", "dltlab points/s", "cv2 points/s", "speedup"], [r for _, rows in lines for r in rows]))
     return 0 if ok else 1
+
+
+def _g(x):
+    """3 significant digits as the docs print them: 1.35e7, 9.8e5."""
+    return re.sub(r"e\+0*(\d)", r"e\1", f"{x:.3g}")
 
 
 def scene_cameras(rng, n_cams=2):
@@ -165,7 +177,9 @@ def projection_line(n, repeat, rng):
     print(f"projection with distortion, 2 cameras x {n} points, best of {repeat}: ours {m / min(t_o):.3g} "
           f"points/s, cv2.projectPoints {m / min(t_c):.3g} points/s, speedup {min(t_c) / min(t_o):.2f}, "
           f"max difference {d_px:.1e} px")
-    return bool(d_px <= 1e-6)
+    row = [f"projection with distortion (2 cameras × {n:,} points)", _g(m / min(t_o)),
+           f"{_g(m / min(t_c))} (`projectPoints`)", f"{min(t_c) / min(t_o):.2f}"]
+    return bool(d_px <= 1e-6), [row]
 
 
 def intersection_line(n, repeat, rng):
@@ -203,7 +217,9 @@ def intersection_line(n, repeat, rng):
           f"{res.iterations} iterations) {n / min(t_o):.3g} points/s, cv2.triangulatePoints (linear only) "
           f"{n / min(t_c):.3g} points/s, speedup {min(t_c) / min(t_o):.2f}; reprojection RMS ours "
           f"{res.rms.mean():.4f} px, cv2 {rms_cv.mean():.4f} px; exact data: both within {d_exact:.1e} relative")
-    return bool(d_exact <= 1e-9 and res.converged.all() and (res.rms <= rms_cv * (1 + 1e-6)).all())
+    row = [f"intersection, 2 DLT cameras, 0.5 px noise ({n:,} points)", _g(n / min(t_o)),
+           f"{_g(n / min(t_c))} (`triangulatePoints`, linear only)", f"{min(t_c) / min(t_o):.2f}"]
+    return bool(d_exact <= 1e-9 and res.converged.all() and (res.rms <= rms_cv * (1 + 1e-6)).all()), [row]
 
 
 def distorted_intersection_line(n, repeat, rng):
@@ -250,7 +266,12 @@ def distorted_intersection_line(n, repeat, rng):
           f"{n / min(t_c):.3g} points/s (speedup {min(t_c) / min(t_o):.2f}), cv2.undistortPoints (5 iterations) "
           f"+ triangulatePoints {n / min(t_5):.3g} points/s (speedup {min(t_5) / min(t_o):.2f}); exact data: "
           f"ours within {e_o:.1e} relative, cv2 converged {e_c:.1e}, cv2 5 iterations {e_5:.1e}")
-    return bool(e_o <= 1e-9 and res.converged.all())
+    rows = [["intersection with distortion", _g(n / min(t_o)),
+             f"{_g(n / min(t_c))} (`undistortPointsIter` converged + `triangulatePoints`)",
+             f"{min(t_c) / min(t_o):.2f}"],
+            ["", "", f"{_g(n / min(t_5))} (`undistortPoints`, 5 iterations, + `triangulatePoints`)",
+             f"{min(t_5) / min(t_o):.2f}"]]
+    return bool(e_o <= 1e-9 and res.converged.all()), rows
 
 
 def _dlt_px(P, XYZ):

@@ -23,7 +23,9 @@ three levels), one worker:
      of one animation (the camera keyframed, persistent data on), interleaved over ROUNDS
      rounds of 6 views; the render seconds per view (median of the rounds), and whether the
      images are identical to the worker's.
-The last line is ``throughput_ratio=<dataset fpm / plain fpm>`` (part 1).
+The last line is ``throughput_ratio=<dataset fpm / plain fpm>`` (part 1). A run of part 3
+with the default --equal-views writes its table into docs/benchmarks/dataset.md
+(``_docs.write_table``).
 
     python benchmarks/dataset_throughput.py [--views 20] [--memory-views 50] [--equal-views 10]
 
@@ -153,6 +155,27 @@ def equal_accuracy(tmp, views):
         print(f"at the default's RMS ({default_rms:.4f} px): the fastest fixed sample count is {name}, "
               f"{rows[name][1]:.4f} px at {fpm:.1f} frames/min")
         print(f"equal_rms_fpm_ratio={default_fpm / fpm:.3f}")
+    return rows
+
+
+def docs_table(rows):
+    """Part 3's table as docs/benchmarks/dataset.md shows it: frames per minute, RMS and
+    |mean| per setting, the settings named as there."""
+    from _docs import markdown_table
+
+    def label(name):
+        if name == OLD_DEFAULT:
+            return f"{name} (the old default)"
+        if name == DEFAULT:
+            samples, threshold, least = name[name.index("(") + 1:-1].split("/")
+            return f"**adaptive {samples}, {threshold}, min {least} (default)**"
+        if name.startswith("adaptive "):
+            samples, threshold, least = name.split()[1].split("/")
+            return f"adaptive {samples}, {threshold}, min {least}"
+        return name
+    return markdown_table(["setting", "frames/min", "RMS px", "\\|mean\\| px"],
+                          [[label(n), f"{fpm:.1f}", f"{rms:.4f}", f"{bias:.4f}"]
+                           for n, (fpm, rms, bias, _) in rows.items()])
 
 
 def resync(tmp, cfg):
@@ -228,7 +251,8 @@ def main(argv=None):
                 (Path(tmp) / "resync").mkdir()
                 resync(Path(tmp) / "resync", json.loads((Path(tmp) / "ds" / "dataset.json").read_text()))
             if "3" in a.parts:
-                equal_accuracy(Path(tmp), a.equal_views)
+                rows = equal_accuracy(Path(tmp), a.equal_views)
+                write_docs_table(ap, a, rows)
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -263,9 +287,18 @@ def main(argv=None):
               f"(ratio {rss[-1] / rss[4]:.3f})")
         (tmp / "resync").mkdir()
         resync(tmp / "resync", cfg)
-        equal_accuracy(tmp, a.equal_views)
+        rows = equal_accuracy(tmp, a.equal_views)
     print(f"\nthroughput_ratio={fpm_ds / fpm_plain:.3f}")
+    write_docs_table(ap, a, rows)
     return 0
+
+
+def write_docs_table(ap, a, rows):
+    """Part 3's table into docs/benchmarks/dataset.md, when it ran with its documented
+    --equal-views (the other parts do not change it)."""
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a, ignore=("views", "memory_views", "parts")):
+        write_table("benchmarks/dataset", "dataset-equal-accuracy", docs_table(rows))
 
 
 if __name__ == "__main__":

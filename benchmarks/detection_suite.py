@@ -23,7 +23,8 @@ WRONG_PX from its target's true projection. The last line is
 ``wrong_matches=W matched_usable=F`` (goals: W = 0, F >= 0.99). The columns ``apart`` and
 ``m_apart`` count, beside them, the targets that pass every rule but the clearance (their
 images merely apart), and how many of those were matched: the crowded part of each field,
-which the clearance rule leaves out of F.
+which the clearance rule leaves out of F. A run with the default arguments writes the
+per-kind table into docs/benchmarks/detection.md (``_docs.write_table``).
 
 After those fields come ``--occluded`` fields whose targets hide each other
 (``make_occluded_field``): markers or discs on a grid laid out on the ground, on 3-5
@@ -284,6 +285,7 @@ def main(argv=None):
 
     total_usable = total_matched_usable = total_wrong = 0
     per_kind = {}
+    fields_per_kind = {}     # for the docs table's "(N fields)"
     print(f"{'field':<12} {'description':<84} {'declared':>8} {'usable':>6} {'matched':>7} {'m_usable':>8} "
           f"{'apart':>6} {'m_apart':>8} {'hidden':>6} {'m_hidden':>8} {'front':>6} {'m_front':>7} {'wrong':>5} "
           f"{'rms_px':>7} {'s':>5}")
@@ -321,6 +323,7 @@ def main(argv=None):
             total_wrong += wrong
             family = sc.target_kind + (", occluded" if f >= a.fields else "")
             t_kind = per_kind.setdefault(family, np.zeros(9, int))
+            fields_per_kind[family] = fields_per_kind.get(family, 0) + 1
             t_kind += [int(ok.sum()), m_usable, int(apart.sum()), m_apart, int(hid.sum()), m_hidden,
                        int(front.sum()), m_front, wrong]
             print(f"{data['name']:<12} {desc:<84} {len(sc.ids):8d} {int(ok.sum()):6d} {len(det.ids):7d} "
@@ -332,7 +335,28 @@ def main(argv=None):
               f"in front {fr}, matched {mf}; wrong {w}")
     frac = total_matched_usable / total_usable if total_usable else float("nan")
     print(f"wrong_matches={total_wrong} matched_usable={frac:.4f}")
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/detection", "detection-suite", docs_table(per_kind, fields_per_kind))
     return 0
+
+
+KIND_LABELS = {"disc": "discs", "charuco": "ChArUco corners", "aruco": "ArUco markers"}
+KIND_ORDER = ["disc", "charuco", "aruco", "aruco, occluded", "disc, occluded"]
+
+
+def docs_table(per_kind, fields_per_kind):
+    """The per-kind lines as docs/benchmarks/detection.md shows them (the wrong matches,
+    all 0 there, are in the last line)."""
+    from _docs import markdown_table
+
+    rows = []
+    for kind in sorted(per_kind, key=lambda k: KIND_ORDER.index(k) if k in KIND_ORDER else len(KIND_ORDER)):
+        base, _, occluded = kind.partition(", ")
+        label = KIND_LABELS.get(base, base) + (f", {occluded}" if occluded else "")
+        rows.append([f"{label} ({fields_per_kind[kind]} fields)", *(int(x) for x in per_kind[kind][:8])])
+    return markdown_table(["kind", "usable", "matched", "apart", "matched", "hidden", "matched", "in front",
+                           "matched"], rows)
 
 
 if __name__ == "__main__":

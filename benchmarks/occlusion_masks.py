@@ -17,7 +17,9 @@ For each: markers used, wrong matches (> 1 px from their own projection), marker
 although a nearer one's image overlaps theirs by more than 0.5 px^2 (from the true
 outlines rasterised at 1/8 px), and the used markers' error against the truth (RMS,
 median, 90th percentile, max). Then, for ``any size``, the error of the used markers by
-the width of their cells at their narrowest, masked and not.
+the width of their cells at their narrowest, masked and not. A run with the default
+arguments writes the table of the three ways into docs/benchmarks/detection.md
+(``_docs.write_table``).
 
     python benchmarks/occlusion_masks.py [--fields 40] [--seed 0]
 """
@@ -96,6 +98,7 @@ def main(argv=None):
     print(f"{'way':<14} {'used':>5} {'wrong':>5} {'hidden_used':>11} {'rms_px':>7} {'median':>7} {'p90':>7} "
           f"{'max':>7} {'s':>6}")
     results = {}
+    table = []               # the docs table's rows: the lines just printed
     for way in ("footprints", "any size", "corners only"):
         t = time.perf_counter()
         res = run(fields, way)
@@ -107,6 +110,8 @@ def main(argv=None):
         results[way] = (res, good)
         print(f"{way:<14} {len(err):5d} {wrong:5d} {hidden_used:11d} {np.sqrt(np.mean(good ** 2)):7.4f} "
               f"{np.median(good):7.4f} {np.percentile(good, 90):7.4f} {good.max():7.4f} {dt:6.1f}")
+        table.append([way, len(err), wrong, hidden_used, *(f"{x:.4f}" for x in (
+            np.sqrt(np.mean(good ** 2)), np.median(good), np.percentile(good, 90), good.max()))])
     print("\nany size: used markers' error (px) by their cells' width at the narrowest")
     print(f"{'masked':<7} {'cell px':<10} {'n':>5} {'median':>7} {'p90':>7} {'max':>7} {'> 0.1':>6}")
     rows = []
@@ -124,6 +129,10 @@ def main(argv=None):
                       f"{np.percentile(e, 90):7.4f} {e.max():7.4f} {int((e > 0.1).sum()):6d}")
     fp, base = results["footprints"][1], results["corners only"][1]
     print(f"\nrms_px footprints={np.sqrt(np.mean(fp ** 2)):.4f} corners_only={np.sqrt(np.mean(base ** 2)):.4f}")
+    from _docs import documented_run, markdown_table, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a):
+        write_table("benchmarks/detection", "occlusion-masks", markdown_table(
+            ["way", "used", "wrong", "hidden_used", "RMS px", "median", "90th pct", "max"], table))
     return 0
 
 

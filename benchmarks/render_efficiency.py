@@ -14,13 +14,15 @@ Settings swept:
 * persistent data across views: the discs scene rendered from 4 camera poses, the camera
   alone moved between them (a dataset's views), with ``use_persistent_data`` off and on.
 
-It prints a table, writes a Pareto plot (render seconds against RMS, one panel per scene)
-and chooses a default: among the adaptive settings, the fastest in total that is as
-accurate as fixed 64 on every scene (an RMS at most EQUAL_RMS_TOLERANCE above fixed-64's;
-if none is, the most accurate). The last line is ``equal_accuracy_speedup=N``: fixed-64's
-render time divided by the shipped default's (``scene_file.DEFAULT_*``), summed over the
-scenes where the default is as accurate; the line before it gives the largest |mean
-residual| of the default.
+It prints a table, writes a Pareto plot (render seconds against RMS, one panel per scene;
+``docs/images/render_efficiency.png``) and chooses a default: among the adaptive settings,
+the fastest in total that is as accurate as fixed 64 on every scene (an RMS at most
+EQUAL_RMS_TOLERANCE above fixed-64's; if none is, the most accurate). The last line is
+``equal_accuracy_speedup=N``: fixed-64's render time divided by the shipped default's
+(``scene_file.DEFAULT_*``), summed over the scenes where the default is as accurate; the
+line before it gives the largest |mean residual| of the default. A run with the default
+arguments (any --plot) writes a selection of the table (``DOCS_ROWS``) into
+docs/benchmarks/check.md (``_docs.write_table``).
 
     python benchmarks/render_efficiency.py [--scenes seed-exp1 ...] [--plot PATH] [--quick]
 
@@ -42,7 +44,7 @@ REFERENCE = "fixed 64"
 # limit the RMS moves by about that between settings (ChArUco's corners: 0.0154-0.0156 px from
 # 64 to 512 samples), and a strict comparison would turn on it.
 EQUAL_RMS_TOLERANCE = 0.02
-PLOT = ROOT / "benchmarks" / "results" / "render_efficiency.png"
+PLOT = ROOT / "docs" / "images" / "render_efficiency.png"
 
 
 def settings(quick):
@@ -220,7 +222,33 @@ def main(argv=None):
     print(f"default_max_abs_mean_residual_px={bias:.4f}")
     speedup = sum(ref[n]["s"] for n in ok) / sum(d[n]["s"] for n in ok) if ok else float("nan")
     print(f"equal_accuracy_speedup={speedup:.2f}")
+    from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
+    if documented_run(ap, a, ignore=("plot",)):
+        write_table("benchmarks/check", "render-efficiency", docs_table(by, a.scenes))
     return 0
+
+
+# the settings docs/benchmarks/check.md shows ("a selection from its table"), with their labels there;
+# "default" is the shipped default's own run, labelled by its settings
+DOCS_ROWS = {"fixed 16": "fixed 16", REFERENCE: f"{REFERENCE} (reference)", "fixed 256": "fixed 256",
+             "adaptive 64/0.01/4": "adaptive 64, 0.01, min 4", "default": None,
+             "adaptive 256/0.005/4": "adaptive 256, 0.005, min 4",
+             "adaptive 512/0.002/8": "adaptive 512, 0.002, min 8",
+             "fixed 16, filter 1.0": "fixed 16, filter width 1.0 px",
+             "fixed 16, filter 2.0": "fixed 16, filter width 2.0 px",
+             "default, tile 256": "default, tile 256", "default, 1 thread": "default, 1 thread"}
+
+
+def docs_table(by, scenes):
+    """Render seconds / detection RMS per setting and scene for ``DOCS_ROWS``."""
+    from _docs import markdown_table
+
+    from dltlab import scene_file as sf
+    default = (f"**adaptive {sf.DEFAULT_SAMPLES}, {sf.DEFAULT_ADAPTIVE_THRESHOLD:g}, min {sf.DEFAULT_MIN_SAMPLES} "
+               "(default)**")
+    rows = [[label or default, *(f"{by[s][n]['s']:.2f} / {by[s][n]['rms']:.4f}" for n in scenes)]
+            for s, label in DOCS_ROWS.items()]
+    return markdown_table(["setting", f"{scenes[0]} s / RMS", *scenes[1:]], rows)
 
 
 if __name__ == "__main__":

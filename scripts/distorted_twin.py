@@ -1,8 +1,9 @@
 """Render a distorted scene and its undistorted twin (the same camera pose and IOP,
-distortion removed) and write them side by side: the README's picture.
+distortion removed) and write them side by side: the picture of the README and of
+docs/check.md.
 
     python scripts/distorted_twin.py [--scene scenes/distorted-field.json]
-                                     [--out benchmarks/results/distorted_twin.png]
+                                     [--out docs/images/distorted_twin.png]
 
 The distorted render goes through the custom OSL camera (``blender.camera.osl``), the twin
 through the camera the scene would get without its distortion block.
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default=str(ROOT / "scenes" / "distorted-field.json"))
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "distorted_twin.png"))
+    ap.add_argument("--out", default=str(ROOT / "docs" / "images" / "distorted_twin.png"))
     ap.add_argument("--width", type=int, default=800, help="width of each half in the picture (px)")
     a = ap.parse_args(argv)
     from dltlab import scene_file

@@ -78,7 +78,7 @@ def central_targets(sc, xy) -> np.ndarray:
 
 def _analyse_distorted(sc, ids, index, X, xy, truth_iop, truth_eop, truth_dist, correct_eccentricity,
                        projection_depth=None):
-    """A distorted camera (README, "The check on a distorted camera"): the DLT, which has no
+    """A distorted camera (docs/check.md, "The check on a distorted camera"): the DLT, which has no
     distortion, is estimated from the central targets only and decomposed; from its closed
     form the collinearity refinement frees the five IOP and k1, k2, p1, p2, k3 on every
     target (a self-calibrating resection). A disc's centroid is corrected with the refined

@@ -13,16 +13,18 @@ import time
 import traceback
 from pathlib import Path
 
-from .. import scene_file
+from .. import figures, scene_file
 from ..atomic import write_json, write_text
 from ..detect import Detections, read_image
 from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
-from . import analysis, observe, overlay, report
+from . import analysis, html_report, observe, overlay, report
 from .stages import StageFailed, stage
 
 STAGING_PREFIX = ".dltlab-partial-"
-OUTPUTS = ("render.png", "overlay.png", "failure.txt")   # besides report.md and report.json, where there are any
+# What a run may write besides report.md and report.json: publish removes an earlier run's
+# that this run did not write, since beside this report it would read as this run's.
+OUTPUTS = ("render.png", "overlay.png", "projection.png", "failure.txt", "report.html")
 PLANAR_REFUSAL = (
     "the targets lie on one plane (a single ChArUco board): the 11-parameter DLT needs a 3-D field. A plane fixes "
     "only a homography (8 parameters): with the interior orientation known it gives the camera's pose by a space "
@@ -136,15 +138,17 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
                     rep, names = _outputs(*found, a)
                     rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
                     md = report.markdown(rep)
+                    page = html_report.page(rep, names)
             except StageFailed as exc:
                 failed = exc
         if failed is not None:
             rep, names = _failure_outputs(*found, failed)
             rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
-            md = _markdown(rep)
+            md, page = _markdown(rep), _html(rep, names)
         write_text(staging / "report.md", md)
+        write_text(staging / "report.html", page)
         write_json(staging / "report.json", rep)
-        publish(staging, out_dir, names + ["report.md", "report.json"])
+        publish(staging, out_dir, names + ["report.md", "report.html", "report.json"])
         return rep
     finally:
         shutil.rmtree(staging, ignore_errors=True)
@@ -160,11 +164,16 @@ def _outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, 
         rep = report.build(sc, scene_path, model, det, None, truth_iop, truth_eop, noise_free, failed_because=why)
     else:
         rep = report.build(sc, scene_path, model, det, a, truth_iop, truth_eop, noise_free)
+    names = []
+    if a is not None:
+        figures.projection_figure(a["projection_map"], staging / "projection.png",
+                                  title=f"{sc.name}: the recovered camera over the frame")
+        names.append("projection.png")
     if img is None:
-        return rep, []
+        return rep, names
     rep["overlay_factor"] = overlay.overlay(img, sc.ids, det, None if a is None else a["uv_true"],
                                             staging / "overlay.png", pred, gated=sc.target_kind == "disc")
-    return rep, ["render.png", "overlay.png"]
+    return rep, names + ["render.png", "overlay.png"]
 
 
 def _failure_outputs(sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, pred, staging, failed):
@@ -199,6 +208,15 @@ def _markdown(rep):
         return report.markdown(rep)
     except Exception:   # noqa: BLE001 - the report of a failure must not fail in turn
         return f"# dltlab check: {rep['scene']}\n\n**FAIL**: {'; '.join(rep['failures'])}\n"
+
+
+def _html(rep, names):
+    """A failure's report.html; a page of its first lines alone where the page module
+    cannot format it."""
+    try:
+        return html_report.page(rep, names)
+    except Exception:   # noqa: BLE001 - the report of a failure must not fail in turn
+        return html_report.minimal_page(rep)
 
 
 def publish(staging, out_dir, names):

@@ -69,7 +69,8 @@ def cmd_tables(args):
           f"rounding error of X0 x{a2['rounding_pc_error_norm_m'] / a1['rounding_pc_error_norm_m']:.2f}: "
           "the planes intersect worse.")
     print(f"  Under image noise the predicted std of X0 is x{ratio:.4f}: a principal-point shift only "
-          "translates the image, so the least-squares precision does not change (see README).")
+          "translates the image, so the least-squares precision does not change (docs/core.md, \"The slides' "
+          "final analysis\").")
     print(f"\n{sum(c.ok for c in checks)} of {len(checks)} tables match"
           f" ({sum(c.printed is not None for c in checks)} printed)" + ("" if ok else "  FAIL"))
     return EXIT_OK if ok else EXIT_FAIL

@@ -2,7 +2,7 @@
 ``intersect`` (points from several oriented cameras). No Blender.
 
 Image coordinates are the seed's (``dltlab.core``: x right, y up, image units); the
-README's "Resection and intersection" gives the mapping to and from OpenCV's pixels.
+docs/orientation.md gives the mapping to and from OpenCV's pixels.
 """
 
 import json

@@ -25,7 +25,7 @@ class Parser(argparse.ArgumentParser):
 def add_dist(sp, what):
     sp.add_argument("--dist", nargs=5, type=float, metavar=("K1", "K2", "P1", "P2", "K3"),
                     help=f"{what}: Brown-Conrady coefficients in OpenCV's meaning and order, in its "
-                         "normalised camera frame (README, 'Lens distortion')")
+                         "normalised camera frame (docs/distortion.md)")
 
 
 def build_parser():
@@ -68,7 +68,8 @@ def build_parser():
     rs.set_defaults(func=cmd_resect)
 
     it = sub.add_parser("intersect", help="object points from their images in 2+ oriented cameras")
-    it.add_argument("file", help="JSON: cameras (DLT or IOP/EOP with distortion) and observations (README)")
+    it.add_argument("file", help="JSON: cameras (DLT or IOP/EOP with distortion) and observations "
+                                 "(docs/orientation.md)")
     it.add_argument("--sigma-image", type=float,
                     help="a-priori image sigma (image units) for the points' std (default: sigma0 pooled "
                          "over all points' residuals)")

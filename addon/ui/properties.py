@@ -126,7 +126,7 @@ class DLTLAB_PG_camera(bpy.types.PropertyGroup):
     origin: FloatVectorProperty(name="Local origin", size=3, subtype="TRANSLATION",
                                 description="Ground coordinates of Blender's origin (float32 transforms stay small)",
                                 update=_on_edit)
-    # lens distortion, OpenCV's coefficients (README, "Lens distortion"); non-zero needs the custom camera
+    # lens distortion, OpenCV's coefficients (docs/distortion.md); non-zero needs the custom camera
     k1: FloatProperty(name="k1", description="Radial distortion, r^2 (OpenCV's k1)", precision=8, update=_on_edit)
     k2: FloatProperty(name="k2", description="Radial distortion, r^4 (OpenCV's k2)", precision=8, update=_on_edit)
     p1: FloatProperty(name="p1", description="Tangential distortion (OpenCV's p1)", precision=8, update=_on_edit)

@@ -122,7 +122,7 @@ def test_end_to_end_small_scene(tmp_path):
     assert rep["camera_model"] == "native"
     assert rep["targets"] == {**rep["targets"], "declared": 24, "detected": 24, "used": 24}
     assert rep["detection_rms_px"] < 0.05
-    for name in ("render.png", "overlay.png", "report.json", "report.md"):
+    for name in ("render.png", "overlay.png", "projection.png", "report.json", "report.md", "report.html"):
         assert (tmp_path / name).stat().st_size > 0
     assert not list(tmp_path.glob(".dltlab-partial-*"))
     saved = json.loads((tmp_path / "report.json").read_text())

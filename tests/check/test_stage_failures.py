@@ -95,6 +95,10 @@ def _assert_failed_in(out, captured, stage_name, exc_type, rendered=True, drawn=
     assert "Traceback (most recent call last)" in tb and f"{error}: injected into " in tb
     assert (out / "render.png").exists() == rendered
     assert (out / "overlay.png").exists() == (rendered and drawn)
+    page = (out / "report.html").read_text()
+    assert f"Failed stage: <b>{stage_name}</b>: {error}: injected into " in page and 'href="failure.txt"' in page
+    assert ('src="overlay.png"' in page) == (rendered and drawn)
+    assert not (out / "projection.png").exists() and 'src="projection.png"' not in page
     assert not list(out.glob(".dltlab-partial-*"))
 
 
@@ -191,3 +195,25 @@ def test_an_overlay_that_fails_leaves_the_report_and_a_later_pass_drops_failure_
     assert rc == 0, captured.out[-2000:]
     assert "failure" not in json.loads((out / "report.json").read_text())
     assert not (out / "failure.txt").exists() and (out / "overlay.png").exists()
+    assert (out / "projection.png").exists() and "Failed stage" not in (out / "report.html").read_text()
+
+
+@pytest.mark.blender
+@pytest.mark.parametrize("target", ["dltlab.figures.projection_figure", "dltlab.check.html_report.page"])
+def test_a_figure_or_page_that_fails_is_a_failed_report_stage(tmp_path, monkeypatch, capfd, target):
+    """projection.png or report.html raising: a failed report stage, its report written
+    without them; report.html then is the last-resort page where the page module is what
+    fails. A stale projection.png of an earlier run is removed."""
+    pytest.importorskip("bpy")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "projection.png").write_bytes(b"an earlier run's")
+    calls = _inject(monkeypatch, target, InputError)
+    rc, captured = _check(capfd, SMALL, out)
+    assert calls and rc == 1, captured.err[-2000:]
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["failure"]["stage"] == "report" and rep["failure"]["message"] == f"injected into {target}"
+    assert not (out / "projection.png").exists() and (out / "failure.txt").exists()
+    page = (out / "report.html").read_text()
+    assert f"injected into {target}" in page
+    assert ("Failed stage: <b>report</b>" in page) == target.endswith("projection_figure")

@@ -17,7 +17,7 @@ distortion that the calibration absorbs, mostly into the focal lengths. The patt
 alignment fits a homography to a patch the lens bends, and pulls the corners towards the
 image centre by 0.01-0.04 px (``detect.charuco``). Without distortion, 8 of the
 benchmark's poses at 1280 x 800 give fx within 0.1 of its sigma, with distortion 5.4
-(README, "OpenCV's calibration against the truth"). So the one-pass focal-length test is
+(docs/benchmarks/calibration.md). So the one-pass focal-length test is
 an xfail(strict=True) with these numbers; at 40 views of 1280 x 800 the ratio is 17.
 
 Two passes (calibrate, detect again in that calibration's lens: each corner refined in

@@ -7,6 +7,7 @@ most a temporary (``.<name>.part<suffix>``), which readers ignore and resumes de
 """
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -39,6 +40,19 @@ def write_with(path, writer) -> Path:
 
 def write_text(path, text: str) -> Path:
     return write_with(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def infinities_to_null(obj):
+    """``obj`` with every infinite float replaced by None: an infinity is an unknown (a
+    standard deviation without redundancy, an error where a camera cannot image a point),
+    and JSON has no infinity. NaN is left to be refused: core never returns it silently."""
+    if isinstance(obj, float):
+        return None if math.isinf(obj) else obj
+    if isinstance(obj, dict):
+        return {k: infinities_to_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [infinities_to_null(v) for v in obj]
+    return obj
 
 
 def write_json(path, obj, indent=2, sort_keys=False) -> Path:

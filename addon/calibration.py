@@ -28,9 +28,9 @@ from .atomic import write_text, write_with
 from .core import Iop
 from .core.distortion import NAMES as DISTORTION_NAMES
 from .core.distortion import Distortion, as_distortion, check_no_fold
-from .core.frames import pixel_calibration_matrix
+from .core.frames import iop_from_pixel_calibration_matrix, pixel_calibration_matrix
 from .errors import InputError
-from .vocabulary import EOP_KEYS, iop_from_values
+from .vocabulary import EOP_KEYS, iop_from_values, iop_values
 
 DEFAULT_PITCH_MM = 0.005    # the add-on's default pixel pitch (5 um); any pitch renders the same image
 DEFAULT_POSE = {"X0": 0.0, "Y0": 0.0, "Z0": 0.0, "omega_deg": 0.0, "phi_deg": 0.0, "kappa_deg": 0.0}
@@ -350,10 +350,8 @@ def camera_block(intr: Intrinsics, pitch_mm: float = DEFAULT_PITCH_MM, pose: dic
     pose = dict(DEFAULT_POSE if pose is None else pose)
     if set(pose) != set(EOP_KEYS) or not all(math.isfinite(float(pose[k])) for k in EOP_KEYS):
         raise InputError(f"the pose needs finite {', '.join(EOP_KEYS)}; got {pose}")
-    K, W, H, p = intr.K, intr.width_px, intr.height_px, float(pitch_mm)
-    fx, s, u0, fy, v0 = (float(x) for x in (K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]))
-    block = {"xp_mm": (u0 - (W - 1) / 2) * p, "yp_mm": ((H - 1) / 2 - v0) * p,
-             "cx_mm": fx * p, "cy_mm": fy * p, "alpha_rad": -s / fx if s != 0 else 0.0,
+    W, H, p = intr.width_px, intr.height_px, float(pitch_mm)
+    block = {**iop_values(iop_from_pixel_calibration_matrix(intr.K, W, H, p)),
              **{k: float(pose[k]) for k in EOP_KEYS},
              "width_px": int(W), "height_px": int(H), "pixel_pitch_mm": p}
     dist = distortion_values(intr.dist)

@@ -147,8 +147,11 @@ def _heat(pm, grid, box, lo, hi):
     return rgb
 
 
-def draw_projection(pm, title=""):
-    """The figure (BGR uint8) of ``pm``; see the module docstring."""
+def draw_projection(pm, title="", panels=None, subtitle=None, legend=None):
+    """The figure (BGR uint8) of ``pm``; see the module docstring. ``panels``: the two
+    panels' labels, ``subtitle`` and ``legend``: the lines under the title and at the foot,
+    for a map whose two grids are not (true error, predicted sigma): ``dltlab score``
+    draws a calibration's error without and with its aligning rotation."""
     import cv2
 
     W, H = pm.width_px, pm.height_px
@@ -156,11 +159,13 @@ def draw_projection(pm, title=""):
     img = np.full((fh, fw, 3), 255, np.uint8)
     lo, hi = log_range(pm.true_error_px, pm.predicted_sigma_px, pm.target_error_px, pm.target_sigma_px)
     boxes = panel_boxes(W, H)
-    panels = [("true error: recovered minus true projection", pm.true_error_px, pm.target_error_px),
-              ("predicted sigma of the projection", pm.predicted_sigma_px, pm.target_sigma_px)]
+    labels = panels or ("true error: recovered minus true projection", "predicted sigma of the projection")
+    panels = [(labels[0], pm.true_error_px, pm.target_error_px),
+              (labels[1], pm.predicted_sigma_px, pm.target_sigma_px)]
     _text(img, title or "projection over the frame", (MARGIN_LEFT, 18), 0.7, 2)
-    _text(img, f"grid {len(pm.u_px)} x {len(pm.v_px)} over the {W} x {H} px frame, at depth {pm.depth:.4g} along "
-               "the true optical axis; one logarithmic colour scale for both", (MARGIN_LEFT, 44), 0.5)
+    _text(img, subtitle or (f"grid {len(pm.u_px)} x {len(pm.v_px)} over the {W} x {H} px frame, at depth "
+                            f"{pm.depth:.4g} along the true optical axis; one logarithmic colour scale for both"),
+          (MARGIN_LEFT, 44), 0.5)
     for (label, grid, at_targets), box in zip(panels, boxes):
         x0, y0, w, h = box
         img[y0:y0 + h, x0:x0 + w] = _heat(pm, grid, box, lo, hi)
@@ -211,20 +216,20 @@ def draw_projection(pm, title=""):
         _text(img, _tick_label(t), (bx + BAR_WIDTH + 9, y), 0.45)
     _text(img, "px", (bx + BAR_WIDTH // 2, y0 - 14), 0.55, align="centre")
     _vertical_text(img, "log scale", (bx + BAR_WIDTH + 74, y0 + h // 2), 0.45)
-    legend = (f"dots: the {len(pm.targets_px)} used targets at their true images, filled with their own value; "
-              "line: their convex hull, the covered region")
+    legend = legend or (f"dots: the {len(pm.targets_px)} used targets at their true images, filled with their own "
+                        "value; line: their convex hull, the covered region")
     if not (np.isfinite(pm.true_error_px).all() and np.isfinite(pm.predicted_sigma_px).all()):
         legend += "; magenta: no projection (beyond the recovered lens's fold)"
     _text(img, legend, (MARGIN_LEFT, fh - 14), 0.48)
     return img
 
 
-def projection_figure(pm, path, title=""):
+def projection_figure(pm, path, title="", **labels):
     """Draw ``pm`` (``draw_projection``) and write it to ``path`` (PNG); SetupError when it
     cannot be written. Returns the path."""
     import cv2
 
-    img = draw_projection(pm, title)
+    img = draw_projection(pm, title, **labels)
 
     def write(tmp):
         if not cv2.imwrite(str(tmp), img):

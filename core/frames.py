@@ -78,6 +78,29 @@ def pixel_calibration_matrix(iop: Iop, width_px: int, height_px: int, pitch: flo
         [0.0, 0.0, 1.0]])
 
 
+def iop_from_pixel_calibration_matrix(K_px: np.ndarray, width_px: int, height_px: int, pitch: float) -> Iop:
+    """The inverse of ``pixel_calibration_matrix``: the IOP (mm) of OpenCV's K (3, 3) on a
+    W x H grid of pitch ``pitch``: cx = fx p, cy = fy p, alpha = -s / fx,
+    xp = (u0 - (W-1)/2) p, yp = ((H-1)/2 - v0) p."""
+    _check_grid(width_px, height_px, pitch)
+    K = np.asarray(K_px, dtype=float)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise InputError(f"K must be a finite 3x3 matrix; got {K.tolist()}")
+    fx, s, u0, fy, v0 = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
+    return Iop(float((u0 - (width_px - 1) / 2) * pitch), float(((height_px - 1) / 2 - v0) * pitch),
+               float(fx * pitch), float(fy * pitch), float(-s / fx) if s != 0 else 0.0)
+
+
+def pixel_to_comparator_matrix(width_px: int, height_px: int, pitch: float) -> np.ndarray:
+    """A (3, 3): homogeneous pixels (u right, v down, first centre 0) to comparator
+    coordinates (origin at the image centre, y up), ``pixel_to_comparator`` as a matrix;
+    a DLT in pixels P_px becomes A P_px in the comparator."""
+    _check_grid(width_px, height_px, pitch)
+    return np.array([[pitch, 0.0, -(width_px - 1) / 2 * pitch],
+                     [0.0, -pitch, (height_px - 1) / 2 * pitch],
+                     [0.0, 0.0, 1.0]])
+
+
 def in_frame(uv_px: np.ndarray, width_px: int, height_px: int) -> np.ndarray:
     """(N,) bool: the pixel position lies on the image, edges included. With the first
     pixel's centre at 0 the image spans -0.5 .. W - 0.5 (and -0.5 .. H - 0.5); NaN is

@@ -84,29 +84,52 @@ def inside_convex(P, pts):
     return (cross >= -1e-9).all(axis=1)
 
 
+def frame_grid(width_px, height_px):
+    """(u (nx,), v (ny,), uv (ny * nx, 2)): the grid's columns, rows and pixels, row by
+    row, from the first pixel centre to the last (``grid_size``)."""
+    nx, ny = grid_size(width_px, height_px)
+    u, v = np.linspace(0.0, width_px - 1.0, nx), np.linspace(0.0, height_px - 1.0, ny)
+    uu, vv = np.meshgrid(u, v)
+    return u, v, np.column_stack([uu.ravel(), vv.ravel()])
+
+
+def true_offset(uv, width_px, height_px, pitch_mm, truth, other, depth):
+    """((M, 2) px, (M, 3)): each pixel ``uv`` (M, 2)'s ray through the ``truth`` camera,
+    the point on it at ``depth`` along the true optical axis, and that point's image through
+    the ``other`` camera minus the pixel. Cameras are (Iop, Eop, Distortion or None). NaN
+    where the other camera cannot image the point (behind it, or beyond its lens's fold)."""
+    t_iop, t_eop, t_dist = truth
+    axis = -t_eop.R_image_to_ground[:, 2]                  # the true camera's viewing direction
+    origin, d = image_to_ground_ray(pixel_to_comparator(uv, width_px, height_px, pitch_mm), t_iop, t_eop, t_dist)
+    P = origin + (depth / (d @ axis))[:, None] * d
+    return project_to_pixels(P, other[0], other[1], width_px, height_px, pitch_mm, other[2]).uv - uv, P
+
+
+def true_error(uv, width_px, height_px, pitch_mm, truth, other, depth):
+    """(errors (M,) px, points (M, 3)): the length of ``true_offset``. The one rule of "the
+    true error at a pixel": the check's map (``projection_map``) and ``dltlab score
+    --calibration`` use it. A point the other camera cannot image is off by more than
+    anything: infinite, never a silent NaN."""
+    off, P = true_offset(uv, width_px, height_px, pitch_mm, truth, other, depth)
+    err = np.linalg.norm(off, axis=1)
+    return np.where(np.isfinite(err), err, np.inf), P
+
+
 def projection_map(sc, ref, truth_iop, truth_eop, truth_dist, X_used, depth=None) -> ProjectionMap:
     """The map of the refined camera ``ref`` (a ``core.resection.Resection``) against the
     truth (module docstring); ``X_used`` (K, 3) the used targets' ground points."""
     W, H, pitch = sc.width_px, sc.height_px, sc.pitch_mm
-    axis = -truth_eop.R_image_to_ground[:, 2]                  # the true camera's viewing direction
+    axis = -truth_eop.R_image_to_ground[:, 2]
     if depth is None:
         depth = float(np.median((X_used - truth_eop.centre) @ axis))
-    nx, ny = grid_size(W, H)
-    u, v = np.linspace(0.0, W - 1.0, nx), np.linspace(0.0, H - 1.0, ny)
-    uu, vv = np.meshgrid(u, v)
-    uv = np.column_stack([uu.ravel(), vv.ravel()])
-    origin, d = image_to_ground_ray(pixel_to_comparator(uv, W, H, pitch), truth_iop, truth_eop, truth_dist)
-    P = origin + (depth / (d @ axis))[:, None] * d
-    rec = project_to_pixels(P, ref.iop, ref.eop, W, H, pitch, ref.dist).uv
-    err = np.linalg.norm(rec - uv, axis=1)
+    u, v, uv = frame_grid(W, H)
+    nx, ny = len(u), len(v)
+    err, P = true_error(uv, W, H, pitch, (truth_iop, truth_eop, truth_dist), (ref.iop, ref.eop, ref.dist), depth)
     sig = np.sqrt(np.trace(projection_covariance(ref, P), axis1=1, axis2=2)) / pitch
     t_true = project_to_pixels(X_used, truth_iop, truth_eop, W, H, pitch, truth_dist).uv
     t_rec = project_to_pixels(X_used, ref.iop, ref.eop, W, H, pitch, ref.dist).uv
     t_sig = np.sqrt(np.trace(projection_covariance(ref, X_used), axis1=1, axis2=2)) / pitch
     outline = hull(t_true)
-    # a grid point the recovered camera cannot image (beyond its lens's fold) is off by
-    # more than anything: infinite, never a silent NaN
-    err = np.where(np.isfinite(err), err, np.inf)
     return ProjectionMap(W, H, float(depth), u, v, err.reshape(ny, nx), sig.reshape(ny, nx),
                          inside_convex(outline, uv).reshape(ny, nx), t_true,
                          np.linalg.norm(t_rec - t_true, axis=1), t_sig, outline)

@@ -12,6 +12,7 @@ from .check_command import cmd_check
 from .core_commands import cmd_decompose, cmd_estimate, cmd_forward, cmd_tables
 from .dataset_command import cmd_dataset, cmd_dataset_verify
 from .orientation_commands import cmd_intersect, cmd_resect
+from .score_command import cmd_score
 
 DESCRIPTION = ("dltlab: the collinearity equations and the 11-parameter DLT, checked end to end "
                "through Blender renders.")
@@ -127,6 +128,51 @@ def build_parser():
     v.add_argument("dir")
     v.set_defaults(func=cmd_dataset_verify)
 
+    sc = sub.add_parser("score", help="score your own detections, calibration, poses or DLT against a dataset's "
+                                       "truth")
+    sc.add_argument("dataset", help="a dltlab dataset folder (dltlab dataset --out)")
+    sc.add_argument("--detections", metavar="CSV",
+                    help="CSV with header image,id,u,v: image = the view's file name, u, v px (see --pixel-origin), "
+                         "id = the scene's target id or ChArUco corner id")
+    sc.add_argument("--calibration", metavar="FILE",
+                    help="intrinsics: OpenCV YAML/XML/JSON (with stdDeviationsIntrinsics when it has them), COLMAP "
+                         "cameras.txt, ROS camera_info, or aniposelib/FreeMoCap calibration.toml")
+    sc.add_argument("--camera", metavar="ID",
+                    help="which camera of the calibration file: a COLMAP camera id, or a calibration.toml camera's "
+                         "name or section (default: the first)")
+    sc.add_argument("--poses", metavar="FILE",
+                    help="COLMAP images.txt, or CSV image,qw,qx,qy,qz,tx,ty,tz (world to camera, OpenCV axes)")
+    sc.add_argument("--align", action="store_true",
+                    help="--poses: also score after the similarity that best maps your centres onto the true ones")
+    sc.add_argument("--dlt", metavar="CSV",
+                    help="DLT coefficients as DLTdv, Argus and easyWand write them: 11 rows, one column per view")
+    sc.add_argument("--pixel-origin", choices=("centre", "corner", "matlab"), default="centre",
+                    help="where the files' first pixel centre is: centre (0, 0), OpenCV's, the default; corner "
+                         "(0.5, 0.5), COLMAP's; matlab (1, 1); for --detections and --dlt")
+    sc.add_argument("--v-origin", choices=("upper", "lower"), default="upper",
+                    help="--dlt: v down from the top row (upper: DLTdv8) or up from the bottom row (lower: Argus, "
+                         "DLTdv 1-7)")
+    sc.add_argument("--unknown-ids", choices=("error", "wrong"), default="error",
+                    help="--detections: an id not in the scene is bad input (error, the default) or a wrong "
+                         "detection (wrong)")
+    sc.add_argument("--out", metavar="DIR", help="write scores.json, the per-item CSVs, calibration.png and "
+                                                 "score.html here")
+    gates = sc.add_argument_group("gates (exit 1 when a score is worse)")
+    gates.add_argument("--max-rms", type=float, metavar="PX", help="detections: RMS error")
+    gates.add_argument("--max-bias", type=float, metavar="PX", help="detections: length of the mean error")
+    gates.add_argument("--max-wrong", type=int, metavar="N", help="detections: wrong reports")
+    gates.add_argument("--max-missed", type=int, metavar="N", help="detections: missed targets")
+    gates.add_argument("--max-frame-px", type=float, metavar="PX",
+                       help="calibration: largest projection error over the frame (no rotation)")
+    gates.add_argument("--max-covered-px", type=float, metavar="PX",
+                       help="calibration: largest projection error where the targets were (no rotation)")
+    gates.add_argument("--max-rotation-deg", type=float, metavar="DEG",
+                       help="poses: largest rotation error (after the similarity with --align)")
+    gates.add_argument("--max-position", type=float, metavar="L",
+                       help="poses: largest position error, ground units (after the similarity with --align)")
+    gates.add_argument("--max-dlt-rms", type=float, metavar="PX", help="dlt: reprojection RMS")
+    sc.set_defaults(func=cmd_score)
+
     cm = sub.add_parser("camera", help="calibration files (OpenCV YAML/XML, COLMAP cameras.txt) to and from "
                                         "a scene file's camera block")
     cm_sub = cm.add_subparsers(dest="camera_cmd", parser_class=Parser, title="subcommands",
@@ -149,7 +195,7 @@ def build_parser():
     for sp in (ci, ce):
         sp.add_argument("--json", action="store_true", help="print one JSON object")
 
-    for sp in (t, f, e, rs, it, d, c, ds):
+    for sp in (t, f, e, rs, it, d, c, ds, sc):
         sp.add_argument("--json", action="store_true", help="print one JSON object")
     # SUPPRESS: verify's own default must not undo `dataset --json verify DIR`
     v.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help="print one JSON object")

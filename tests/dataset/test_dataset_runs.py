@@ -120,6 +120,32 @@ def test_calibrate_camera_recovers_K_within_its_uncertainty(reference):
     assert np.all(np.abs(np.array(est) - true) <= 4 * sd), (est, true, sd)
 
 
+def test_score_of_the_dataset_own_files_and_detections(reference, tmp_path):
+    """``dltlab score`` on a rendered dataset: its own COLMAP export (cameras.txt, images.txt,
+    written from what Blender read back) scores perfect, and dltlab's own detections of the
+    renders (views/*.det.json) score as the check measures them: every disc matched, none
+    wrong, sub-0.1 px."""
+    views = [json.loads((reference / "views" / f"{v:06d}.json").read_text()) for v in range(6)]
+    lines = ["image,id,u,v"]
+    for v in views:
+        det = json.loads((reference / "views" / v["image"].replace(".png", ".det.json")).read_text())
+        lines += [f"{v['image']},{d['id']},{d['u']!r},{d['v']!r}" for d in det["detections"]]
+    (tmp_path / "det.csv").write_text("\n".join(lines) + "\n")
+    p = subprocess.run([DLTLAB, "score", str(reference), "--detections", str(tmp_path / "det.csv"),
+                        "--calibration", str(reference / "colmap" / "cameras.txt"),
+                        "--poses", str(reference / "colmap" / "images.txt"), "--json", "--max-rms", "0.1"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and p.stderr == "", p.stderr
+    s = json.loads(p.stdout)
+    d = s["detections"]
+    visible = sum(g["visible"] for v in views for g in v["targets"])
+    assert d["wrong"] == 0 and d["matched"] + d["missed"] + d["hidden"] + d["cut"] == visible
+    assert d["matched"] >= 0.9 * visible and d["rms_px"] < 0.1
+    c = s["calibration"]["projection"]
+    assert c["max_frame_px"] < 1e-9 and s["poses"]["rotation_deg"]["max"] < 1e-9
+    assert s["poses"]["position"]["max"] < 1e-9
+
+
 def test_same_ground_truth_with_two_workers_and_with_shards(reference, tmp_path):
     p = run("--scene", SMALL, "--views", 6, "--out", tmp_path / "w2", "--seed", 7, "--workers", 2)
     assert p.returncode == 0, p.stderr[-2000:]

@@ -40,10 +40,12 @@ nav:
       - The add-on: addon.md
   - Calibration files: calibration.md
   - Datasets: dataset.md
+  - Scoring your own pipeline: score.md
   - Benchmarks:
       - Overview: benchmarks/index.md
       - Core throughput: benchmarks/core.md
       - The check's accuracy and render settings: benchmarks/check.md
       - Detection: benchmarks/detection.md
       - OpenCV's calibration: benchmarks/calibration.md
+      - Scoring OpenCV's pipeline: benchmarks/score.md
       - Datasets: benchmarks/dataset.md

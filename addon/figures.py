@@ -116,6 +116,8 @@ def _colours(t):
     import cv2
 
     idx = np.clip(np.round(np.asarray(t) * 255), 0, 255).astype(np.uint8)
+    if idx.size == 0:       # no targets to fill (dltlab score's map has none): cv2 returns None for none
+        return np.zeros((*idx.shape, 3), np.uint8)
     return cv2.applyColorMap(idx.reshape(-1, 1), cv2.COLORMAP_VIRIDIS).reshape(*idx.shape, 3)
 
 

@@ -106,9 +106,15 @@ def score(truth, dlt, path, pixel_origin="centre", v_origin="upper"):
 
 def text(block) -> str:
     r = block["reprojection"]
-    line = (f"dlt: {block['columns']} columns; the truth reprojected through them RMS {r['rms_px']:.4g} px, max "
-            f"{r['max_px']:.4g}; recovered centres off by at most {block['position']['max']:.4g} (ground units), "
-            f"rotations by {block['rotation_deg']['max']:.4g} deg")
+
+    def g(x):
+        return "n/a" if x is None else f"{x:.4g}"
+    line = (f"dlt: {block['columns']} columns; the truth reprojected through them RMS {g(r['rms_px'])} px, max "
+            f"{g(r['max_px'])}; recovered centres off by at most {g(block['position']['max'])} (ground units), "
+            f"rotations by {g(block['rotation_deg']['max'])} deg")
+    failed = sum("decomposition_failed" in v for v in block["per_view"])
+    if failed:
+        line += f"; {failed} column(s) decompose into no camera"
     if block["distorted"]:
         line += " (the dataset's lens is distorted: a DLT has no lens, so part of the error is the lens's)"
     return line

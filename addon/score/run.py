@@ -150,7 +150,7 @@ def write(out, scores, rows, pm):
             legend="line: the convex hull of every true target image in the dataset's views, the covered region")
         files.append("calibration.png")
     files += html_page.figures(out, scores, rows)
-    html_page.write(out / "score.html", scores, files)
+    html_page.write(out / "score.html", scores, files, rows)
     files.append("score.html")
     write_json(out / "scores.json", infinities_to_null(scores))
     return files + ["scores.json"]

@@ -88,6 +88,9 @@ def _read_json(path, what):
 
 def _view(t, path):
     try:
+        bad = check_view(t)
+        if bad:
+            raise InputError(f"{path}: the truth disagrees with itself ({bad[0]}); 'dltlab dataset verify' it")
         iop, eop = vocabulary.iop_from_values(t["iop"]), vocabulary.eop_from_values(t["eop"])
         dist = as_distortion(t["distortion"]) if "distortion" in t else None
         oc = t["opencv"]
@@ -118,8 +121,5 @@ def load(folder) -> Truth:
     for i in range(n):
         path = folder / "views" / f"{i:06d}.json"
         t = _read_json(path, f"the dataset has {n} views; finish it with 'dltlab dataset ... --resume'")
-        bad = check_view(t) if isinstance(t, dict) and "opencv" in t else []
-        if bad:
-            raise InputError(f"{path}: the truth disagrees with itself ({bad[0]}); 'dltlab dataset verify' it")
         views.append(_view(t, path))
     return Truth(folder, sc, views, sc.width_px, sc.height_px, sc.pitch_mm)

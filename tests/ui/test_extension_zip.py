@@ -94,7 +94,7 @@ def test_every_module_in_the_zip_imports_only_what_blender_or_its_wheels_provide
     with zipfile.ZipFile(built_zip) as z:
         names = z.namelist()
     assert "core/dlt/estimate.py" in names and "ui/panels.py" in names
-    assert not any(n.startswith(("cli/", "dataset/")) for n in names)   # not part of the add-on
+    assert not any(n.startswith(("cli/", "dataset/", "score/")) for n in names)   # not part of the add-on
 
 
 def test_the_scan_finds_an_import_nothing_provides(built_zip, tmp_path):

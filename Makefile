@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/render_efficiency.py
 	$(BIN)/python benchmarks/occlusion_masks.py
 	$(BIN)/python benchmarks/projection_frame.py
+	$(BIN)/python benchmarks/score_opencv.py
 
 tables: $(STAMP)
 	$(BIN)/dltlab tables

@@ -50,7 +50,9 @@ def hint(bias_px):
     b = np.asarray(bias_px, float)
     if np.linalg.norm(np.abs(b) - 0.5) <= CORNER_HINT_PX:
         return (f"a pixel-corner convention? the bias ({b[0]:+.3f}, {b[1]:+.3f}) px is half a pixel in u and v: "
-                "COLMAP and others put the first pixel's centre at (0.5, 0.5); --pixel-origin corner reads theirs")
+                "COLMAP and others put the first pixel's centre at (0.5, 0.5), and --pixel-origin corner reads "
+                "theirs; a detector can add it too (OpenCV's CharucoDetector did until opencv/opencv#25539 was "
+                "fixed, after 4.11), and then its calibration carries it")
     if np.linalg.norm(np.abs(b) - 1.0) <= CORNER_HINT_PX:
         return (f"a 1-based pixel origin? the bias ({b[0]:+.3f}, {b[1]:+.3f}) px is one pixel in u and v: MATLAB "
                 "puts the first pixel's centre at (1, 1); --pixel-origin matlab reads that")

@@ -150,8 +150,8 @@ def build_parser():
                     help="where the files' first pixel centre is: centre (0, 0), OpenCV's, the default; corner "
                          "(0.5, 0.5), COLMAP's; matlab (1, 1); for --detections and --dlt")
     sc.add_argument("--v-origin", choices=("upper", "lower"), default="upper",
-                    help="--dlt: v down from the top row (upper: DLTdv8) or up from the bottom row (lower: Argus, "
-                         "DLTdv 1-7)")
+                    help="where v is counted from in --detections and --dlt: down from the top row (upper, the "
+                         "default: OpenCV, DLTdv8) or up from the bottom row (lower: Argus, DLTdv 1-7)")
     sc.add_argument("--unknown-ids", choices=("error", "wrong"), default="error",
                     help="--detections: an id not in the scene is bad input (error, the default) or a wrong "
                          "detection (wrong)")

@@ -10,7 +10,7 @@ def cmd_score(args):
 
     limits = {k: getattr(args, k) for k in GATES}
     scores, rows, pm = score(args.dataset, args.detections, args.calibration, args.camera, args.poses, args.dlt,
-                             args.pixel_origin, args.v_origin, args.align, args.unknown_ids, limits)
+                             args.pixel_origin, args.v_origin, args.align, args.unknown_ids, limits, args.out)
     if args.out:
         write(args.out, scores, rows, pm)
     if args.json:

@@ -93,9 +93,13 @@ def covered_hull(truth):
 
 
 def _block(err, inside):
+    """max and RMS over the grid and max over the covered part; a grid point the given
+    intrinsics cannot image makes them infinite (JSON: null), so the share of such points,
+    ``unimaged_fraction``, says which it was."""
     cov = err[inside]
     return {"max_frame_px": float(err.max()), "rms_frame_px": float(np.sqrt(np.mean(err ** 2))),
-            "max_covered_px": float(cov.max()) if len(cov) else None}
+            "max_covered_px": float(cov.max()) if len(cov) else None,
+            "unimaged_fraction": float(np.mean(~np.isfinite(err)))}
 
 
 def score(truth, intr, sigmas, path):

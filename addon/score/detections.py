@@ -17,9 +17,11 @@ view (``views/NNNNNN.json``: the camera Blender rendered, its lens included):
   as missed: the verdict must not blame the user's detector for what the image does not show.
 
 Error statistics are over the matched reports: RMS, median, p95, max of the distance,
-and the bias, the mean error vector [du, dv] (given minus truth). A bias within
-CORNER_HINT_PX of (+-0.5, +-0.5) is named for what it almost always is, a pixel-corner
-convention; one within the same of (+-1, +-1), a 1-based origin. The error is also given
+and the bias, the mean error vector [du, dv] (given minus truth). The median offset of
+every report of an imaged target of its id, matched or not, is named for what it almost
+always is when it lies within CORNER_HINT_PX of (+-0.5, +-0.5), a pixel-corner convention,
+or of (+-1, +-1), a 1-based origin (the matched reports alone would miss an offset that
+pushes them beyond MATCH_PX). The error is also given
 by the target's image size (its side: a disc's diameter, a marker's black square, a
 ChArUco square, at the target's depth, px) and by its viewing angle (between the target's
 normal and the line of sight).
@@ -43,19 +45,22 @@ ANGLE_BINS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 90.0)
 UNKNOWN_IDS = ("error", "wrong")
 
 
-def hint(bias_px):
-    """The named bias (module docstring), or None."""
-    if bias_px is None:
+def hint(offset_px):
+    """The named bias (module docstring) of a median offset [du, dv], or None."""
+    if offset_px is None:
         return None
-    b = np.asarray(bias_px, float)
+    b = np.asarray(offset_px, float)
+    where = f"the reports are offset by ({b[0]:+.3f}, {b[1]:+.3f}) px (median)"
     if np.linalg.norm(np.abs(b) - 0.5) <= CORNER_HINT_PX:
-        return (f"a pixel-corner convention? the bias ({b[0]:+.3f}, {b[1]:+.3f}) px is half a pixel in u and v: "
-                "COLMAP and others put the first pixel's centre at (0.5, 0.5), and --pixel-origin corner reads "
-                "theirs; a detector can add it too (OpenCV's CharucoDetector did until opencv/opencv#25539 was "
-                "fixed, after 4.11), and then its calibration carries it")
+        fix = ("; --pixel-origin corner reads files whose first pixel's centre is at (0.5, 0.5)"
+               if np.all(b > 0) else "")
+        return (f"a pixel-corner convention? {where}, half a pixel in u and v: COLMAP and others put the first "
+                f"pixel's centre at (0.5, 0.5){fix}; a detector can add it too (OpenCV's CharucoDetector did until "
+                "opencv/opencv#25539 was fixed, after 4.11), and then its calibration carries it")
     if np.linalg.norm(np.abs(b) - 1.0) <= CORNER_HINT_PX:
-        return (f"a 1-based pixel origin? the bias ({b[0]:+.3f}, {b[1]:+.3f}) px is one pixel in u and v: MATLAB "
-                "puts the first pixel's centre at (1, 1); --pixel-origin matlab reads that")
+        fix = "; --pixel-origin matlab reads that" if np.all(b > 0) else ""
+        return (f"a 1-based pixel origin? {where}, one pixel in u and v: MATLAB puts the first pixel's centre at "
+                f"(1, 1){fix}")
     return None
 
 
@@ -109,9 +114,15 @@ def _binned(values, edges, err, d, unit):
 
 
 def _summary(err, d):
-    s = {**stats.errors(err), "bias_px": d.mean(axis=0).tolist() if len(d) else None}
-    s["hint"] = hint(s["bias_px"])
-    return s
+    return {**stats.errors(err), "bias_px": d.mean(axis=0).tolist() if len(d) else None}
+
+
+def _offset(rows):
+    """The median [du, dv] of every report of an imaged target of its id, matched or not:
+    the hint's figure. The bias (the matched reports' mean) misses an offset that pushes
+    reports beyond MATCH_PX (a 1-based origin, or half a pixel with noise)."""
+    d = np.array([[r["du"], r["dv"]] for r in rows if r["du"] is not None], float).reshape(-1, 2)
+    return np.median(d, axis=0).tolist() if len(d) else None
 
 
 def _score_view(truth, view, reports, dets, u, v):
@@ -166,11 +177,11 @@ def _score_view(truth, view, reports, dets, u, v):
     return rows
 
 
-def score(truth, dets, path, pixel_origin="centre", unknown_ids="error"):
+def score(truth, dets, path, pixel_origin="centre", unknown_ids="error", v_origin="upper"):
     """(the ``detections`` block, rows for the per-item CSV). ``dets``: ``inputs.Detections``."""
     if unknown_ids not in UNKNOWN_IDS:
         raise InputError(f"--unknown-ids must be one of {UNKNOWN_IDS}; got {unknown_ids!r}")
-    u, v = to_opencv_pixels(dets.u, dets.v, pixel_origin, "upper", truth.height_px)
+    u, v = to_opencv_pixels(dets.u, dets.v, pixel_origin, v_origin, truth.height_px)
     by_image = truth.view_by_image()
     by_name = {}
     for k, name in enumerate(dets.image):
@@ -199,7 +210,8 @@ def score(truth, dets, path, pixel_origin="centre", unknown_ids="error"):
         counts = {key: sum(r["status"] == key for r in view_rows) for key in totals}
         err_v = np.array([r["error_px"] for r in matched], float)
         d_v = np.array([[r["du"], r["dv"]] for r in matched], float).reshape(-1, 2)
-        per_view.append({"image": view.image, **counts, **_summary(err_v, d_v)})
+        per_view.append({"image": view.image, "reported": len(by_name.get(view.image, [])), **counts,
+                         **_summary(err_v, d_v)})
         for key in totals:
             totals[key] += counts[key]
         rows += view_rows
@@ -210,8 +222,10 @@ def score(truth, dets, path, pixel_origin="centre", unknown_ids="error"):
     err, d = np.concatenate(all_err), np.concatenate(all_d)
     size = np.array([np.nan if x is None else x for x in all_size], float)
     angle = np.array(all_angle, float)
-    block = {"file": str(path), "pixel_origin": pixel_origin, "match_px": MATCH_PX, **totals,
-             **_summary(err, d),
+    offset = _offset(rows)
+    block = {"file": str(path), "pixel_origin": pixel_origin, "v_origin": v_origin, "match_px": MATCH_PX, **totals,
+             **_summary(err, d), "offset_median_px": offset, "hint": hint(offset),
+             "images_without_reports": [v.image for v in truth.views if v.image not in by_name],
              "by_size": _binned(size, SIZE_BINS_PX, err, d, "px"),
              "by_angle": _binned(angle, ANGLE_BINS_DEG, err, d, "deg"),
              "per_view": per_view}
@@ -222,10 +236,14 @@ def text(block) -> str:
     """The one summary line."""
     if block["rms_px"] is None:
         return (f"detections: none matched ({block['wrong']} wrong, {block['missed']} missed, "
-                f"{block['hidden']} hidden, {block['cut']} cut by the frame)")
+                f"{block['hidden']} hidden, {block['cut']} cut by the frame)"
+                + (f"; {block['hint']}" if block["hint"] else ""))
     b = block["bias_px"]
     line = (f"detections: {block['matched']} matched, {block['missed']} missed, {block['wrong']} wrong "
             f"({block['hidden']} hidden and {block['cut']} cut by the frame not counted); "
             f"RMS {block['rms_px']:.4f} px, p95 {block['p95_px']:.4f}, max {block['max_px']:.4f}, "
             f"bias ({b[0]:+.4f}, {b[1]:+.4f}) px")
+    if block["images_without_reports"]:
+        line += (f"; {len(block['images_without_reports'])} image(s) without any report (their targets count as "
+                 "missed)")
     return line + (f"; {block['hint']}" if block["hint"] else "")

@@ -24,6 +24,7 @@ from ..core.frames import pixel_to_comparator_matrix
 from ..core.rotation import wrap_angle
 from ..errors import InputError
 from . import stats
+from .detections import hint
 from .inputs import PIXEL_ORIGINS
 from .poses import rotation_angle_deg
 
@@ -68,10 +69,17 @@ def score(truth, dlt, path, pixel_origin="centre", v_origin="upper"):
     W, H, pitch = truth.width_px, truth.height_px, truth.pitch_mm
     A = pixel_to_comparator_matrix(W, H, pitch)
     per_view, rows, all_err = [], [], []
+    all_d = []
     for k, view in enumerate(truth.views):
-        L_px = to_ours(dlt.L[k], H, pixel_origin, v_origin)
+        if not np.any(dlt.L[k]):
+            raise InputError(f"{path} column {k + 1}: all 11 coefficients are 0: no camera")
+        try:
+            L_px = to_ours(dlt.L[k], H, pixel_origin, v_origin)
+        except InputError as exc:
+            raise InputError(f"{path} column {k + 1}: {exc}") from None
         seen = view.visible
         uv = project(L_px, view.X[seen])
+        all_d.append(uv - view.uv[seen])
         err = np.linalg.norm(uv - view.uv[seen], axis=1)
         err = np.where(np.isfinite(err), err, np.inf)
         all_err.append(err)
@@ -95,11 +103,16 @@ def score(truth, dlt, path, pixel_origin="centre", v_origin="upper"):
                          "v": float(uv[j, 1]), "u_true": float(view.uv[seen][j, 0]),
                          "v_true": float(view.uv[seen][j, 1]), "error_px": float(e)})
     err = np.concatenate(all_err)
+    d = np.concatenate(all_d)
+    d = d[np.isfinite(d).all(axis=1)]
+    bias = d.mean(axis=0).tolist() if len(d) else None
+    median = np.median(d, axis=0).tolist() if len(d) else None
     pos = [v["position_error"] for v in per_view if "position_error" in v]
     rot = [v["rotation_error_deg"] for v in per_view if "rotation_error_deg" in v]
     block = {"file": str(path), "pixel_origin": pixel_origin, "v_origin": v_origin, "columns": dlt.columns,
              "distorted": any(v.dist is not None for v in truth.views),
-             "reprojection": {"rms_px": stats.rms(err), "max_px": float(err.max()) if len(err) else None},
+             "reprojection": {"rms_px": stats.rms(err), "max_px": float(err.max()) if len(err) else None,
+                              "bias_px": bias, "hint": hint(median)},
              "rotation_deg": stats.spread(rot), "position": stats.spread(pos), "per_view": per_view}
     return block, rows
 
@@ -115,6 +128,8 @@ def text(block) -> str:
     failed = sum("decomposition_failed" in v for v in block["per_view"])
     if failed:
         line += f"; {failed} column(s) decompose into no camera"
+    if r["hint"]:
+        line += f"; {r['hint']}"
     if block["distorted"]:
         line += " (the dataset's lens is distorted: a DLT has no lens, so part of the error is the lens's)"
     return line

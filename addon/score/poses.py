@@ -30,18 +30,18 @@ def rotation_angle_deg(R):
                                  (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0))
 
 
-def similarity(A, B):
+def similarity(A, B, path="poses"):
     """(s, R, t) minimising sum |B - (s R A + t)|^2 over points A, B (N, 3) (Umeyama):
     a proper rotation. InputError where the points do not fix it (fewer than 3, or on a line)."""
     A, B = np.asarray(A, float), np.asarray(B, float)
     if len(A) < 3:
-        raise InputError(f"--align needs at least 3 registered images; got {len(A)}")
+        raise InputError(f"{path}: --align needs at least 3 registered images; got {len(A)}")
     ma, mb = A.mean(axis=0), B.mean(axis=0)
     a, b = A - ma, B - mb
     sa = np.linalg.svd(a, compute_uv=False)
     if sa[1] <= COLLINEAR_TOL * max(sa[0], 1e-300):
-        raise InputError("--align: the given camera centres lie on a line (or coincide); a similarity is not "
-                         "fixed by them")
+        raise InputError(f"{path}: --align: the given camera centres lie on a line (or coincide); a similarity "
+                         "is not fixed by them")
     U, S, Vt = np.linalg.svd(b.T @ a / len(A))
     D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt)) or 1.0])
     R = U @ D @ Vt
@@ -78,7 +78,7 @@ def score(truth, poses, path, align=False):
     rows = [{"image": v.image, "line": int(poses.line[k]), "rotation_deg": float(rot[n]), "position": float(pos[n])}
             for n, (k, v) in enumerate(picked)]
     if align:
-        s, R_a, t_a = similarity(C_g, C_t)
+        s, R_a, t_a = similarity(C_g, C_t, path)
         rot_a, pos_a = errors(R_g @ R_a.T, s * C_g @ R_a.T + t_a)
         block["aligned"] = {"scale": s, "rotation_deg_of_alignment": float(rotation_angle_deg(R_a[None])[0]),
                             "translation": t_a.tolist(), "rotation_deg": stats.spread(rot_a),

@@ -62,7 +62,7 @@ def gates(scores, limits, align=False):
 
 
 def score(dataset, detections_file=None, calibration_file=None, camera=None, poses_file=None, dlt_file=None,
-          pixel_origin="centre", v_origin="upper", align=False, unknown_ids="error", limits=None):
+          pixel_origin="centre", v_origin="upper", align=False, unknown_ids="error", limits=None, out=None):
     """(scores, rows by input, the calibration's ProjectionMap or None)."""
     limits = limits or {}
     given = {"detections": detections_file, "calibration": calibration_file, "poses": poses_file, "dlt": dlt_file}
@@ -76,6 +76,14 @@ def score(dataset, detections_file=None, calibration_file=None, camera=None, pos
             raise InputError(f"--{name.replace('_', '-')} bounds a score of --{kind}, which was not given")
         if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit >= 0):
             raise InputError(f"--{name.replace('_', '-')} must be a finite number >= 0; got {limit}")
+    for flag, needs, ok in (("--align", "--poses", not align or poses_file),
+                            ("--camera", "--calibration", camera is None or calibration_file),
+                            ("--v-origin lower", "--detections or --dlt",
+                             v_origin == "upper" or detections_file or dlt_file)):
+        if not ok:
+            raise InputError(f"{flag} applies to {needs}, which was not given")
+    if out is not None and Path(out).exists() and not Path(out).is_dir():
+        raise InputError(f"--out {out}: a file is there, not a folder")
     if pixel_origin not in inputs.PIXEL_ORIGINS:
         raise InputError(f"--pixel-origin must be one of {tuple(inputs.PIXEL_ORIGINS)}; got {pixel_origin!r}")
     # read every file before the dataset's truth: a typo in a file name fails at once
@@ -87,7 +95,7 @@ def score(dataset, detections_file=None, calibration_file=None, camera=None, pos
     scores = {"dataset": str(dataset), "views": len(t.views), "image_size_px": [t.width_px, t.height_px]}
     rows, pm = {}, None
     if dets is not None:
-        block, rows["detections"] = detections.score(t, dets, detections_file, pixel_origin, unknown_ids)
+        block, rows["detections"] = detections.score(t, dets, detections_file, pixel_origin, unknown_ids, v_origin)
         b = block["bias_px"]
         block["bias_norm_px"] = None if b is None else math.hypot(*b)
         scores["detections"] = block

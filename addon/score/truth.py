@@ -82,6 +82,8 @@ def _read_json(path, what):
         return json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{path}: missing; {what}") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read it ({exc.strerror or exc})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: not valid JSON ({exc})") from None
 
@@ -114,12 +116,19 @@ def load(folder) -> Truth:
     cfg = _read_json(folder / "dataset.json", "not a dltlab dataset folder (dltlab dataset writes dataset.json)")
     try:
         sc = scene_file.validate(cfg["scene"], f"{folder / 'dataset.json'}: scene")
-        n = int(cfg["views"])
+        n = cfg["views"]
     except (KeyError, TypeError, ValueError):
         raise InputError(f"{folder / 'dataset.json'}: not a dltlab dataset's settings (no scene or views)") from None
+    if not (isinstance(n, int) and not isinstance(n, bool) and n >= 1):
+        raise InputError(f"{folder / 'dataset.json'}: views must be a whole number >= 1; got {n!r}")
     views = []
     for i in range(n):
         path = folder / "views" / f"{i:06d}.json"
         t = _read_json(path, f"the dataset has {n} views; finish it with 'dltlab dataset ... --resume'")
         views.append(_view(t, path))
+    seen = {}
+    for v in views:
+        if v.image in seen:
+            raise InputError(f"dataset {folder}: views {seen[v.image]} and {v.index} both name the image {v.image!r}")
+        seen[v.image] = v.index
     return Truth(folder, sc, views, sc.width_px, sc.height_px, sc.pitch_mm)

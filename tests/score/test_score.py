@@ -210,8 +210,10 @@ def test_hidden_targets_are_not_missed(tmp_path):
     d = none[0]["detections"]
     visible = sum(g["visible"] for v in views for g in v["targets"])
     assert d["matched"] + d["missed"] + d["hidden"] + d["cut"] == visible
-    assert d["hidden"] > 0, "the occluded scene's random views should hide some markers"
+    assert 0 < d["hidden"] < 0.5 * visible, "the occluded scene's random views hide some markers, not most"
     assert len(hidden_reported) == visible
+    # a hidden target that is reported is scored like any other
+    assert full["detections"]["matched"] == visible and full["detections"]["hidden"] == 0
 
 
 def test_a_wrong_calibration_is_measured_over_the_frame(tmp_path):
@@ -228,7 +230,8 @@ def test_a_wrong_calibration_is_measured_over_the_frame(tmp_path):
     # ... which a rotation by about atan(1 / fx) absorbs in part, what a pose estimated with it would do:
     # a rotation shifts a pixel at x by fx (1 + x^2 / fx^2) times its angle, not uniformly
     a = c["projection"]["aligned"]
-    assert 0.5 * math.degrees(1 / 600) < a["rotation_deg"] < math.degrees(1 / 600)
+    # the least-squares angle over this 56-degree frame is 0.90 of atan(1 / fx) (review: 0.857 deg for 10 px)
+    assert 0.85 * math.degrees(1 / 600) < a["rotation_deg"] < 0.95 * math.degrees(1 / 600)
     assert a["rms_frame_px"] < 0.2 * c["projection"]["rms_frame_px"] and a["max_frame_px"] < 0.5
     g = tmp_path / "k1.yml"
     cal.write_opencv_file(g, K, 640, 480, as_distortion({"k1": 0.01, "k2": 0, "p1": 0, "p2": 0, "k3": 0}))
@@ -284,7 +287,7 @@ def test_bad_inputs_exit_2_naming_the_file_and_line(tmp_path):
     views = views_of(ds)
     img = views[0]["image"]
     bad = {
-        "nocol.csv": ("image,id,u\n000000.png,1,2\n", ["nocol.csv", "v"]),
+        "nocol.csv": ("image,id,u\n000000.png,1,2\n", ["nocol.csv", "missing column v"]),
         "img.csv": (f"image,id,u,v\n{img},1,2,3\nnope.png,1,2,3\n", ["img.csv line 3", "nope.png"]),
         "id.csv": (f"image,id,u,v\n{img},4242,2,3\n", ["id.csv line 2", "4242"]),
         "nan.csv": (f"image,id,u,v\n{img},1,nan,3\n", ["nan.csv line 2"]),
@@ -313,3 +316,62 @@ def test_a_dataset_of_varying_cameras_has_no_one_calibration(tmp_path):
     s = run.score(ds, write_detections(tmp_path / "d.csv", views), poses_file=write_pose_csv(tmp_path / "p.csv", views),
                   dlt_file=write_dlt(tmp_path / "L.csv", views))[0]
     assert s["detections"]["max_px"] <= EXACT and s["poses"]["rotation_deg"]["max"] <= EXACT
+
+
+@pytest.mark.parametrize("shift, words", [((1.0, 1.0), ["1-based pixel origin?", "--pixel-origin matlab"]),
+                                          ((-0.5, -0.5), ["pixel-corner convention?"]),
+                                          ((0.5, -0.5), ["pixel-corner convention?"])])
+def test_the_hint_names_an_offset_beyond_the_match_and_gives_a_fix_only_where_it_fits(tmp_path, shift, words):
+    ds = make(SCENES["discs"], tmp_path / "ds", views=2, seed=31)
+    d = run.score(ds, write_detections(tmp_path / "d.csv", views_of(ds), shift=shift))[0]["detections"]
+    for w in words:
+        assert w in d["hint"], d["hint"]
+    assert np.allclose(d["offset_median_px"], shift, atol=EXACT)
+    if shift[0] < 0 or shift[1] < 0:        # --pixel-origin corner would double it
+        assert "--pixel-origin" not in d["hint"]
+
+
+def test_a_noisy_half_pixel_is_still_named(tmp_path):
+    """0.3 px of noise per axis pushes a sixth of the shifted reports beyond 1 px (wrong):
+    the matched reports' mean shrinks towards 0.42, the median of all stays near 0.5."""
+    ds = make(SCENES["distorted"], tmp_path / "ds", views=4, seed=5)
+    views = views_of(ds)
+    rng = np.random.default_rng(3)
+    lines = ["image,id,u,v"]
+    for v in views:
+        for g in v["targets"]:
+            if g["visible"]:
+                n = rng.normal(0.0, 0.3, 2)
+                lines.append(f"{v['image']},{g['id']},{g['u'] + 0.5 + n[0]!r},{g['v'] + 0.5 + n[1]!r}")
+    f = tmp_path / "d.csv"
+    f.write_text("\n".join(lines) + "\n")
+    d = run.score(ds, f)[0]["detections"]
+    assert d["wrong"] > 0 and d["bias_px"][0] < 0.47
+    assert "pixel-corner convention?" in d["hint"]
+
+
+def test_detections_with_v_up_from_the_bottom(tmp_path):
+    ds = make(SCENES["discs"], tmp_path / "ds", views=2, seed=8)
+    views = views_of(ds)
+    lines = ["image,id,u,v"]
+    for v in views:          # MATLAB-style numbers (first centre 1) counted up from the bottom row
+        H = v["opencv"]["height"]
+        lines += [f"{v['image']},{g['id']},{g['u'] + 1!r},{(H - 1) - g['v'] + 1!r}"
+                  for g in v["targets"] if g["visible"]]
+    (tmp_path / "d.csv").write_text("\n".join(lines) + "\n")
+    d = run.score(ds, tmp_path / "d.csv", pixel_origin="matlab", v_origin="lower")[0]["detections"]
+    assert d["max_px"] <= EXACT and d["wrong"] == 0
+
+
+def test_options_without_their_input_and_bad_folders_exit_2(tmp_path):
+    ds = make(SCENES["discs"], tmp_path / "ds", views=2, seed=1)
+    f = write_detections(tmp_path / "d.csv", views_of(ds))
+    _one_line(_cli(ds, "--detections", f, "--align"), "--align", "--poses")
+    _one_line(_cli(ds, "--detections", f, "--camera", "2"), "--camera", "--calibration")
+    (tmp_path / "afile").write_text("x")
+    _one_line(_cli(ds, "--detections", f, "--out", tmp_path / "afile"), "afile", "not a folder")
+    cfg = json.loads((ds / "dataset.json").read_text())
+    for n in (0, -1, 2.5, True):
+        cfg["views"] = n
+        (ds / "dataset.json").write_text(json.dumps(cfg))
+        _one_line(_cli(ds, "--detections", f), "dataset.json", "views")

@@ -1,4 +1,11 @@
-"""Shared test helpers: seeded random cameras and equivalence checks."""
+"""Shared test helpers: seeded random cameras and equivalence checks; the headless
+browser the pages' tests load them in (Debian's Chromium, installed by
+scripts/install_browser.sh)."""
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,3 +46,77 @@ def assert_camera_close(iop, eop, iop_ref, eop_ref, rtol=1e-9):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+# -- the browser
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL = ROOT / "scripts" / "install_browser.sh"
+CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
+
+
+def _install_browser():
+    """None once Chromium and its driver are there, else the install script's one-line reason."""
+    try:
+        # a fresh machine installs in well under a minute; a hung apt must not eat make test's budget
+        p = subprocess.run(["sh", str(INSTALL)], capture_output=True, text=True, timeout=300)
+    except subprocess.TimeoutExpired:
+        return f"{INSTALL.name} did not finish in 300 s"
+    if p.returncode == 0:
+        return None
+    return (p.stderr.strip().splitlines() or [f"{INSTALL.name} exited {p.returncode}"])[-1]
+
+
+class _NameTheArtefact:
+    """Puts the screenshot's path in the run's closing summary, where a CI log shows it."""
+
+    def __init__(self, line):
+        self.line = line
+
+    def pytest_terminal_summary(self, terminalreporter):
+        terminalreporter.write_line(self.line)
+
+
+@pytest.fixture(scope="session")
+def driver():
+    """Debian's headless Chromium under Selenium, one for the whole run (the pages' tests)."""
+    why = _install_browser()
+    if why:
+        pytest.skip(f"no headless Chromium: {why}")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    profile = tempfile.mkdtemp(prefix="dltlab-chromium-")
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    # the background-networking flags matter: without them Chromium's own connections
+    # (updates, sync, field trials) fail on a closed network and log errors of their own
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
+              "--disable-background-networking", "--disable-component-update", "--disable-sync",
+              "--hide-scrollbars", f"--user-data-dir={profile}"):
+        opts.add_argument(a)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    # an explicit driver path: Selenium Manager would otherwise try to download one
+    d = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
+    d.set_page_load_timeout(60)
+    try:
+        yield d
+    finally:
+        d.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture
+def keep_screenshot(request):
+    """keep(shot, name): a copy of the screenshot ``shot`` at build/test-artifacts/NAME (build/
+    is git-ignored), named in the run's closing summary, where a CI log shows it."""
+    def keep(shot, name):
+        kept = ROOT / "build" / "test-artifacts" / name
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(shot, kept)
+        plugin = f"dltlab-screenshot-{name}"
+        if not request.config.pluginmanager.has_plugin(plugin):
+            line = f"{name.removesuffix('.png').replace('_', '.')} screenshot: {kept.relative_to(ROOT)}"
+            request.config.pluginmanager.register(_NameTheArtefact(line), plugin)
+        return kept
+    return keep

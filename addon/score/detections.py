@@ -27,7 +27,6 @@ ChArUco square, at the target's depth, px) and by its viewing angle (between the
 normal and the line of sight).
 """
 
-from pathlib import Path
 
 import numpy as np
 
@@ -182,15 +181,9 @@ def score(truth, dets, path, pixel_origin="centre", unknown_ids="error", v_origi
     if unknown_ids not in UNKNOWN_IDS:
         raise InputError(f"--unknown-ids must be one of {UNKNOWN_IDS}; got {unknown_ids!r}")
     u, v = to_opencv_pixels(dets.u, dets.v, pixel_origin, v_origin, truth.height_px)
-    by_image = truth.view_by_image()
     by_name = {}
     for k, name in enumerate(dets.image):
-        key = name if name in by_image else Path(name).name
-        if key not in by_image:
-            names = sorted(by_image)
-            raise InputError(f"{path} line {dets.line[k]}: image {name!r} is not in the dataset (its images: "
-                             f"{names[0]} .. {names[-1]})")
-        by_name.setdefault(key, []).append(k)
+        by_name.setdefault(truth.view_named(name, f"{path} line {dets.line[k]}").image, []).append(k)
     ids = set(int(i) for i in truth.views[0].ids)
     if unknown_ids == "error":
         for k, i in enumerate(dets.id):

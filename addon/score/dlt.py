@@ -25,21 +25,16 @@ from ..core.rotation import wrap_angle
 from ..errors import InputError
 from . import stats
 from .detections import hint
-from .inputs import PIXEL_ORIGINS
+from .inputs import to_opencv_pixels
 from .poses import rotation_angle_deg
-
-V_ORIGINS = ("upper", "lower")
 
 
 def to_ours(L_file, height_px, pixel_origin="centre", v_origin="upper"):
-    """(11,) the column's DLT in our pixels (module docstring)."""
-    if pixel_origin not in PIXEL_ORIGINS:
-        raise InputError(f"--pixel-origin must be one of {tuple(PIXEL_ORIGINS)}; got {pixel_origin!r}")
-    if v_origin not in V_ORIGINS:
-        raise InputError(f"--v-origin must be one of {V_ORIGINS}; got {v_origin!r}")
-    o = PIXEL_ORIGINS[pixel_origin]
-    A = np.array([[1.0, 0.0, -o], [0.0, 1.0, -o], [0.0, 0.0, 1.0]]) if v_origin == "upper" else \
-        np.array([[1.0, 0.0, -o], [0.0, -1.0, height_px - 1.0 + o], [0.0, 0.0, 1.0]])
+    """(11,) the column's DLT in our pixels (module docstring): P_ours = A P_file, A the
+    affine map of ``inputs.to_opencv_pixels`` (the one rule of the conventions), read off
+    its images of (0, 0), (1, 0) and (0, 1)."""
+    u, v = to_opencv_pixels(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0]), pixel_origin, v_origin, height_px)
+    A = np.array([[u[1] - u[0], u[2] - u[0], u[0]], [v[1] - v[0], v[2] - v[0], v[0]], [0.0, 0.0, 1.0]])
     return dlt_from_matrix(A @ dlt_matrix(L_file))
 
 

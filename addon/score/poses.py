@@ -10,7 +10,6 @@ transformation parameters between two point patterns"): for reconstructions in t
 own frame and scale. Views the file does not hold are listed as unregistered.
 """
 
-from pathlib import Path
 
 import numpy as np
 
@@ -51,15 +50,7 @@ def similarity(A, B, path="poses"):
 
 def score(truth, poses, path, align=False):
     """(the ``poses`` block, rows for the per-item CSV). ``poses``: ``inputs.Poses``."""
-    by_image = truth.view_by_image()
-    picked = []
-    for k, name in enumerate(poses.image):
-        key = name if name in by_image else Path(name).name
-        if key not in by_image:
-            names = sorted(by_image)
-            raise InputError(f"{path} line {poses.line[k]}: image {name!r} is not in the dataset (its images: "
-                             f"{names[0]} .. {names[-1]})")
-        picked.append((k, by_image[key]))
+    picked = [(k, truth.view_named(name, f"{path} line {poses.line[k]}")) for k, name in enumerate(poses.image)]
     R_g = np.array([poses.R_world_to_camera[k] for k, _ in picked])
     t_g = np.array([poses.t[k] for k, _ in picked])
     R_t = np.array([v.R for _, v in picked])

@@ -13,6 +13,7 @@ A dataset's folder is the user's input: every problem with it is one InputError 
 import dataclasses
 import json
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -56,8 +57,19 @@ class Truth:
     height_px: int
     pitch_mm: float
 
-    def view_by_image(self) -> dict:
+    @cached_property
+    def by_image(self) -> dict:
         return {v.image: v for v in self.views}
+
+    def view_named(self, name, where) -> "View":
+        """The view whose image a user's file names ``name`` (its file name, or a path ending
+        in it); InputError starting with ``where`` (the file and line) when none is."""
+        view = self.by_image.get(name) or self.by_image.get(Path(name).name)
+        if view is None:
+            names = sorted(self.by_image)
+            raise InputError(f"{where}: image {name!r} is not in the dataset (its images: {names[0]} .. "
+                             f"{names[-1]})")
+        return view
 
     def view_scene(self, view):
         """The scene with this view's camera intrinsics (a --vary-iop dataset's views differ)."""

@@ -1,12 +1,9 @@
 """report.html: the page module on hand-made reports (pure), and the page of a real check
 run loaded from disk in headless Chromium (Debian's, installed by
 scripts/install_browser.sh): no console error, every image decoded, a screenshot kept
-(tmp dir, and a copy at SCREENSHOT for CI)."""
+(tmp dir, and a copy at build/test-artifacts/ for CI: conftest's keep_screenshot)."""
 
 import json
-import shutil
-import subprocess
-import tempfile
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -16,9 +13,6 @@ from dltlab.check import html_report
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "small-discs.json"
-INSTALL = ROOT / "scripts" / "install_browser.sh"
-CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
-SCREENSHOT = ROOT / "build" / "test-artifacts" / "report_html.png"   # build/ is git-ignored
 EVIL = '<script>alert("x")</script> & \'q\''
 
 
@@ -150,56 +144,6 @@ def test_every_file_the_page_refers_to_is_beside_it_or_a_data_uri(tmp_path):
 
 # -- the page of a real check, in a real browser
 
-def _install_browser():
-    """None once Chromium and its driver are there, else the install script's one-line reason."""
-    try:
-        # a fresh machine installs in well under a minute; a hung apt must not eat make test's budget
-        p = subprocess.run(["sh", str(INSTALL)], capture_output=True, text=True, timeout=300)
-    except subprocess.TimeoutExpired:
-        return f"{INSTALL.name} did not finish in 300 s"
-    if p.returncode == 0:
-        return None
-    return (p.stderr.strip().splitlines() or [f"{INSTALL.name} exited {p.returncode}"])[-1]
-
-
-class _NameTheArtefact:
-    """Puts the screenshot's path in the run's closing summary, where a CI log shows it."""
-
-    def __init__(self, path):
-        self.path = path
-
-    def pytest_terminal_summary(self, terminalreporter):
-        terminalreporter.write_line(f"report.html screenshot: {self.path}")
-
-
-@pytest.fixture(scope="module")
-def driver():
-    why = _install_browser()
-    if why:
-        pytest.skip(f"no headless Chromium: {why}")
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    profile = tempfile.mkdtemp(prefix="dltlab-chromium-")
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    # the background-networking flags matter: without them Chromium's own connections
-    # (updates, sync, field trials) fail on a closed network and log errors of their own
-    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
-              "--disable-background-networking", "--disable-component-update", "--disable-sync",
-              "--hide-scrollbars", f"--user-data-dir={profile}"):
-        opts.add_argument(a)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    # an explicit driver path: Selenium Manager would otherwise try to download one
-    d = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
-    d.set_page_load_timeout(60)
-    try:
-        yield d
-    finally:
-        d.quit()
-        shutil.rmtree(profile, ignore_errors=True)
-
-
 def _load(driver, path):
     """Load ``path``; (SEVERE console entries, [{src, complete, naturalWidth}] of its images)."""
     driver.get_log("browser")          # drop what an earlier page logged
@@ -222,7 +166,7 @@ def test_the_browser_checks_see_a_broken_page(driver, tmp_path):
 
 
 @pytest.mark.blender
-def test_report_html_of_a_real_check_in_a_browser(driver, tmp_path, request):
+def test_report_html_of_a_real_check_in_a_browser(driver, tmp_path, keep_screenshot):
     pytest.importorskip("bpy")
     from dltlab.check.loop import run_check
 
@@ -245,8 +189,5 @@ def test_report_html_of_a_real_check_in_a_browser(driver, tmp_path, request):
     driver.set_window_size(1400, min(int(height) + 40, 16000))
     shot = tmp_path / "report_html.png"
     assert driver.save_screenshot(str(shot)), "Chromium took no screenshot"
-    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(shot, SCREENSHOT)
-    if not request.config.pluginmanager.has_plugin("dltlab-screenshot"):
-        request.config.pluginmanager.register(_NameTheArtefact(SCREENSHOT.relative_to(ROOT)), "dltlab-screenshot")
+    keep_screenshot(shot, "report_html.png")
     assert shot.stat().st_size > 10_000

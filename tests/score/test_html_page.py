@@ -3,13 +3,11 @@ gates, the inline SVG charts' geometry read back against their own axes), and th
 a real ``dltlab score --out`` run loaded from disk in headless Chromium (Debian's,
 installed by scripts/install_browser.sh, as tests/check/test_report_html.py does): no
 console error, every image decoded, every chart laid out, a screenshot kept (tmp dir, and
-a copy at SCREENSHOT for CI)."""
+a copy at build/test-artifacts/ for CI: conftest's keep_screenshot)."""
 
 import json
-import shutil
 import subprocess
 import sys
-import tempfile
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -24,10 +22,7 @@ from synthetic_dataset import make  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ROOT / "tests" / "data" / "small-discs.json"
-INSTALL = ROOT / "scripts" / "install_browser.sh"
 DLTLAB = str(Path(sys.executable).with_name("dltlab"))
-CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
-SCREENSHOT = ROOT / "build" / "test-artifacts" / "score_html.png"   # build/ is git-ignored
 EVIL = '<script>alert("x")</script> & \'q\''
 ESCAPED = html_page._e(EVIL)
 SIZE_CHART, ANGLE_CHART = "error by the target's image size", "error by the viewing angle"
@@ -359,56 +354,6 @@ def test_every_file_the_page_refers_to_is_beside_it_or_a_data_uri(tmp_path):
 
 # -- the page of a real score, in a real browser
 
-def _install_browser():
-    """None once Chromium and its driver are there, else the install script's one-line reason."""
-    try:
-        # a fresh machine installs in well under a minute; a hung apt must not eat make test's budget
-        p = subprocess.run(["sh", str(INSTALL)], capture_output=True, text=True, timeout=300)
-    except subprocess.TimeoutExpired:
-        return f"{INSTALL.name} did not finish in 300 s"
-    if p.returncode == 0:
-        return None
-    return (p.stderr.strip().splitlines() or [f"{INSTALL.name} exited {p.returncode}"])[-1]
-
-
-class _NameTheArtefact:
-    """Puts the screenshot's path in the run's closing summary, where a CI log shows it."""
-
-    def __init__(self, path):
-        self.path = path
-
-    def pytest_terminal_summary(self, terminalreporter):
-        terminalreporter.write_line(f"score.html screenshot: {self.path}")
-
-
-@pytest.fixture(scope="module")
-def driver():
-    why = _install_browser()
-    if why:
-        pytest.skip(f"no headless Chromium: {why}")
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    profile = tempfile.mkdtemp(prefix="dltlab-chromium-")
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    # the background-networking flags matter: without them Chromium's own connections
-    # (updates, sync, field trials) fail on a closed network and log errors of their own
-    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--no-first-run",
-              "--disable-background-networking", "--disable-component-update", "--disable-sync",
-              "--hide-scrollbars", f"--user-data-dir={profile}"):
-        opts.add_argument(a)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    # an explicit driver path: Selenium Manager would otherwise try to download one
-    d = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
-    d.set_page_load_timeout(60)
-    try:
-        yield d
-    finally:
-        d.quit()
-        shutil.rmtree(profile, ignore_errors=True)
-
-
 def _user_files(root, views, rng):
     """A user's four inputs made from the truth, each off by a known amount: detections with
     0.08 px noise, two targets left out and one 3 px off; fx 2 px and cx 1.5 px off, with
@@ -450,7 +395,7 @@ def _user_files(root, views, rng):
                           extra=[("stdDeviationsIntrinsics", np.array([0.5, 0.5, 0.4, 0.4, 0.01, 0.02, 1e-3]))])
 
 
-def test_score_html_of_a_real_score_in_a_browser(driver, tmp_path, request):
+def test_score_html_of_a_real_score_in_a_browser(driver, tmp_path, keep_screenshot):
     pytest.importorskip("cv2")      # the calibration file's reader and calibration.png's writer
     scene = json.loads(SMALL.read_text())
     scene["camera"]["distortion"] = {"k1": -0.05}
@@ -498,9 +443,5 @@ def test_score_html_of_a_real_score_in_a_browser(driver, tmp_path, request):
     driver.set_window_size(1400, min(int(height) + 40, 16000))
     shot = tmp_path / "score_html.png"
     assert driver.save_screenshot(str(shot)), "Chromium took no screenshot"
-    SCREENSHOT.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(shot, SCREENSHOT)
-    if not request.config.pluginmanager.has_plugin("dltlab-score-screenshot"):
-        request.config.pluginmanager.register(_NameTheArtefact(SCREENSHOT.relative_to(ROOT)),
-                                              "dltlab-score-screenshot")
+    keep_screenshot(shot, "score_html.png")
     assert shot.stat().st_size > 10_000

@@ -1,32 +1,41 @@
-"""Accuracy per render-second: Cycles' sampling settings against detection accuracy.
+"""Accuracy per render-second: the region path against whole frames, and Cycles' sampling
+settings against detection accuracy.
 
-For each scene (the shipped discs, ArUco, OSL-skew and ChArUco scenes) and each setting it
-builds the scene and runs ``dltlab check``'s own loop on it (``check.loop.check_steps``:
-render, detection, the comparison with the true projection of Blender's camera as read
-back, disc centres corrected for eccentricity). It reports the render call's seconds, the
-detection RMS and the mean residual vector (the bias), in px.
+Every run is ``dltlab check``'s own loop (``check.loop.check_steps``: render, detection, the
+comparison with the true projection of Blender's camera as read back, disc centres
+corrected for eccentricity) on a freshly built scene. Render seconds are the render calls'
+(``timing_s.render``); on the region path they are split into the regions' renders and the
+coarse pass (``render_path.coarse_pass.seconds``), which does not depend on the sampling.
 
-Settings swept:
-* fixed samples: 16, 64 (64 is the reference) and 256;
-* adaptive sampling (``render.adaptive_threshold``, ``min_samples``, ``samples`` the most);
-* the pixel filter width (Blackman-Harris, 1.5 px by default) at fixed 16 samples;
-* the tile size and the thread count at the shipped default;
-* persistent data across views: the discs scene rendered from 4 camera poses, the camera
-  alone moved between them (a dataset's views), with ``use_persistent_data`` off and on.
+1. Region path against whole frames (``--full-frame``), on every shipped scene (scenes/*.json
+   but the rig's), at the shipped default sampling: render seconds, the check's total,
+   detection RMS, mean residual (bias) and count of each path side by side, the regions'
+   count and share of the frame, and the region run's time by stage outside the render
+   (``timing_s.stages``). ``region_speedup_min`` is the smallest full-frame / region render
+   time over them; residuals must agree (the composite is the whole frame's pixels).
+2. Sampling settings on the region path, on four scenes (discs, ArUco, OSL skew, ChArUco):
+   * fixed samples: 16, 64 (64 is the reference), 256;
+   * adaptive sampling (``render.adaptive_threshold``, ``min_samples``, ``samples`` the most);
+   * the pixel filter width (Blackman-Harris, 1.5 px by default) at fixed 16 samples;
+   * the tile size and the thread count at the shipped default;
+   * persistent data across views: the discs scene rendered from 4 camera poses, the camera
+     alone moved between them (a dataset's views), with ``use_persistent_data`` off and on.
 
-It prints a table, writes a Pareto plot (render seconds against RMS, one panel per scene;
-``docs/images/render_efficiency.png``) and chooses a default: among the adaptive settings,
-the fastest in total that is as accurate as fixed 64 on every scene (an RMS at most
-EQUAL_RMS_TOLERANCE above fixed-64's; if none is, the most accurate). The last line is
-``equal_accuracy_speedup=N``: fixed-64's render time divided by the shipped default's
-(``scene_file.DEFAULT_*``), summed over the scenes where the default is as accurate; the
-line before it gives the largest |mean residual| of the default. A run with the default
-arguments (any --plot) writes a selection of the table (``DOCS_ROWS``) into
-docs/benchmarks/check.md (``_docs.write_table``).
+It prints the tables, writes a Pareto plot (region render seconds against RMS, one panel per
+scene; ``docs/images/render_efficiency.png``) and chooses a default: among the adaptive
+settings, the fastest in total that is as accurate as fixed 64 on every scene (an RMS at
+most EQUAL_RMS_TOLERANCE above fixed-64's; if none is, the most accurate). The last lines:
+``default_max_abs_mean_residual_px`` (the shipped default's largest |mean residual| over the
+shipped scenes), ``region_speedup_min=N`` and ``equal_accuracy_speedup=N``: fixed-64's
+region render time divided by the shipped default's (``scene_file.DEFAULT_*``), the
+regions' renders alone, summed over the four scenes where the default is as accurate (the
+line before gives it with the coarse pass counted in both). A run with the default
+arguments (any --plot) writes its tables into docs/benchmarks/check.md
+(``_docs.write_table``).
 
     python benchmarks/render_efficiency.py [--scenes seed-exp1 ...] [--plot PATH] [--quick]
 
-About 12 minutes on 2 cores (--quick: fewer settings, about 6 minutes).
+About 10 minutes on 2 cores (--quick: fewer settings and no whole frames but seed-exp1's).
 """
 
 import argparse
@@ -93,13 +102,14 @@ def tweak(bscene, t):
         bscene.render.threads = t["threads"]
 
 
-def check(sc, bscene, cam, tmp):
-    """``dltlab check``'s own loop on a built scene: (report, render seconds). The truth is
-    Blender's camera as read back, and disc centres are corrected for eccentricity, as in
-    the check."""
+def check(sc, bscene, cam, tmp, full_frame=False):
+    """``dltlab check``'s own loop on a built scene (the region path unless ``full_frame``):
+    (report, the render calls' seconds, those of the coarse pass). The truth is Blender's
+    camera as read back, and disc centres are corrected for eccentricity, as in the check."""
     from dltlab.check import loop
-    rep = loop.finish(loop.check_steps(sc, bscene, cam, Path(tmp) / "out"))
-    return rep, rep["timing_s"]["render"]
+    rep = loop.finish(loop.check_steps(sc, bscene, cam, Path(tmp) / "out", full_frame=full_frame))
+    coarse = rep["render_path"].get("coarse_pass", {}).get("seconds", 0.0)
+    return rep, rep["timing_s"]["render"], coarse
 
 
 def summary(rep):
@@ -107,15 +117,27 @@ def summary(rep):
     return rep["detection_rms_px"], r.mean(axis=0), len(r)
 
 
-def measure(name, over, t, tmp):
+def measure(name, over, t, tmp, full_frame=False):
+    """One check of scene ``name`` with the render overrides ``over`` and the tweaks ``t``:
+    {"s": the regions' (or the whole frame's) render seconds, "coarse": the coarse pass's,
+    "total": the check's, "rms", "mean", "n", the sampling, "path": the report's render_path,
+    "stages": timing_s.stages}."""
+    import time
+
     from dltlab.blender import build
+    t0 = time.perf_counter()
     sc = scene_with(name, over)
     bscene, cam = build.fresh_scene(sc)
     tweak(bscene, t)
-    rep, secs = check(sc, bscene, cam, tmp)
+    build_s = time.perf_counter() - t0
+    rep, secs, coarse = check(sc, bscene, cam, tmp, full_frame)
     rms, mean, n = summary(rep)
-    return {"s": secs, "rms": rms, "mean": mean, "n": n, "samples": sc.samples,
-            "threshold": sc.adaptive_threshold, "min_samples": sc.min_samples}
+    stages = dict(rep["timing_s"]["stages"])
+    stages["scene"] += build_s
+    return {"s": secs - coarse, "coarse": coarse, "total": rep["timing_s"]["total"] + build_s, "rms": rms,
+            "mean": mean, "n": n, "samples": sc.samples, "threshold": sc.adaptive_threshold,
+            "min_samples": sc.min_samples, "path": rep["render_path"], "stages": stages,
+            "residuals": rep.get("residuals")}
 
 
 def persistent(name, tmp, views=4):
@@ -135,7 +157,7 @@ def persistent(name, tmp, views=4):
             e = sc.eop
             eop = Eop(e.X0, e.Y0, e.Z0, e.omega_rad, e.phi_rad, e.kappa_rad + np.radians(5.0 * k))
             build.move_camera(cam, eop, sc)
-            rep, s_ = check(replace(sc, eop=eop), bscene, cam, tmp)
+            rep, s_, _ = check(replace(sc, eop=eop), bscene, cam, tmp)
             secs.append(s_)
             rms.append(rep["detection_rms_px"])
         out[on] = (secs, rms)
@@ -146,6 +168,7 @@ def plot(rows, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter, LogLocator
     scenes = list(dict.fromkeys(r[0] for r in rows))
     fig, axes = plt.subplots(1, len(scenes), figsize=(4.2 * len(scenes), 4.0), squeeze=False)
     for ax, sc in zip(axes[0], scenes):
@@ -157,8 +180,12 @@ def plot(rows, path):
             ax.annotate(setting, (m["s"], m["rms"]), fontsize=6, xytext=(3, 2), textcoords="offset points")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):      # labels at 2 and 5 only: all of them overlap
+            axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+            axis.set_minor_formatter(FormatStrFormatter("%g"))
+            axis.set_major_formatter(FormatStrFormatter("%g"))
         ax.set_title(sc, fontsize=9)
-        ax.set_xlabel("render s")
+        ax.set_xlabel("region render s (coarse pass apart)")
         ax.set_ylabel("detection RMS px")
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle("render seconds against detection RMS (circles: fixed, squares: adaptive, red: default)",
@@ -168,9 +195,36 @@ def plot(rows, path):
     fig.savefig(path, dpi=110)
 
 
+def shipped_scenes():
+    """Every shipped scene the check takes: scenes/*.json but the rig's (``dltlab rig``)."""
+    return sorted(p.stem for p in (ROOT / "scenes").glob("*.json") if not p.stem.startswith("rig-"))
+
+
+def region_against_whole(names, tmp):
+    """{scene: (region run, whole-frame run)} at the shipped default (``measure``)."""
+    out = {}
+    for name in names:
+        out[name] = (measure(name, {}, {}, tmp), measure(name, {}, {}, tmp, full_frame=True))
+        r, w = out[name]
+        same = "identical" if r["residuals"] == w["residuals"] else "DIFFER"
+        print(f"{name:<19} {r['s'] + r['coarse']:8.2f} {r['coarse']:6.2f} {w['s']:9.2f} {r['total']:7.2f} "
+              f"{w['total']:7.2f} {w['s'] / (r['s'] + r['coarse']):7.1f} {r['path']['regions']['count']:4d} "
+              f"{100 * r['path']['regions']['share']:7.3f} {r['rms']:8.4f} {w['rms']:8.4f} "
+              f"{r['mean'][0]:+8.4f} {r['mean'][1]:+8.4f} {same:>9}", flush=True)
+    return out
+
+
+def stages_line(name, m):
+    st = m["stages"]
+    outside = m["total"] - m["s"] - m["coarse"]
+    return (f"{name:<19} {st['scene']:6.2f} {st['detection']:9.2f} {st['analysis']:8.2f} {st['report']:6.2f} "
+            f"{outside:8.2f} {m['total']:6.2f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scenes", nargs="+", default=SCENES, choices=SCENES)
+    ap.add_argument("--scenes", nargs="+", default=SCENES, choices=SCENES,
+                    help="the scenes of the sampling sweep")
     ap.add_argument("--plot", type=Path, default=PLOT)
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
@@ -178,20 +232,34 @@ def main(argv=None):
     default = (f"samples {sf.DEFAULT_SAMPLES}, adaptive threshold {sf.DEFAULT_ADAPTIVE_THRESHOLD:g}, "
                f"min samples {sf.DEFAULT_MIN_SAMPLES}")
     print(f"the shipped default: {default}")
-    print(f"{'scene':<17} {'setting':<24} {'samples':>7} {'render s':>8} {'targets':>7} {'RMS px':>8} "
-          f"{'mean u':>8} {'mean v':>8}")
-    rows = []
+    shipped = ["seed-exp1"] if a.quick else shipped_scenes()
     with tempfile.TemporaryDirectory() as tmp:
+        print("\n1. the region path against whole frames (--full-frame), shipped default; seconds, px")
+        print(f"{'scene':<19} {'region':>8} {'coarse':>6} {'whole':>9} {'check':>7} {'check':>7} {'speedup':>7} "
+              f"{'regs':>4} {'share %':>7} {'RMS reg':>8} {'RMS whl':>8} {'mean u':>8} {'mean v':>8} "
+              f"{'residuals':>9}")
+        paired = region_against_whole(shipped, tmp)
+        print("\n   the region runs outside the render, by stage (s): scene = building the Blender scene and "
+              "reading its camera back")
+        print(f"{'scene':<19} {'scene':>6} {'detection':>9} {'analysis':>8} {'report':>6} {'outside':>8} "
+              f"{'total':>6}")
+        for name, (r, _) in paired.items():
+            print(stages_line(name, r))
+
+        print("\n2. sampling settings on the region path (render s: the regions' renders, the coarse pass apart)")
+        print(f"{'scene':<17} {'setting':<24} {'samples':>7} {'render s':>8} {'coarse':>6} {'targets':>7} "
+              f"{'RMS px':>8} {'mean u':>8} {'mean v':>8}")
+        rows = []
         for name in a.scenes:
             for setting, (over, t) in settings(a.quick).items():
                 m = measure(name, over, t, tmp)
                 rows.append((name, setting, m))
                 label = (f"{m['samples']}" if not m["threshold"] else f"<={m['samples']}")
-                print(f"{name:<17} {setting:<24} {label:>7} {m['s']:8.2f} {m['n']:7d} {m['rms']:8.4f} "
-                      f"{m['mean'][0]:+8.4f} {m['mean'][1]:+8.4f}", flush=True)
+                print(f"{name:<17} {setting:<24} {label:>7} {m['s']:8.3f} {m['coarse']:6.2f} {m['n']:7d} "
+                      f"{m['rms']:8.4f} {m['mean'][0]:+8.4f} {m['mean'][1]:+8.4f}", flush=True)
         pers = persistent(a.scenes[0], tmp)
     for on, (secs, rms) in pers.items():
-        print(f"persistent data {'on ' if on else 'off'} ({a.scenes[0]}, 4 views, the camera moved): "
+        print(f"persistent data {'on ' if on else 'off'} ({a.scenes[0]}, 4 views, the camera moved, region path): "
               f"{np.mean(secs):.2f} s per view (first {secs[0]:.2f}, then {np.mean(secs[1:]):.2f}); "
               f"RMS {' '.join(f'{r:.4f}' for r in rms)}")
     plot(rows, a.plot)
@@ -215,17 +283,43 @@ def main(argv=None):
     d = by["default"]
     ok = [n for n in a.scenes if as_good(d[n], n)]
     for n in a.scenes:
-        print(f"  {n:<17} default {d[n]['s']:6.2f} s RMS {d[n]['rms']:.4f}; fixed 64 {ref[n]['s']:6.2f} s "
+        print(f"  {n:<17} default {d[n]['s']:6.3f} s RMS {d[n]['rms']:.4f}; fixed 64 {ref[n]['s']:6.3f} s "
               f"RMS {ref[n]['rms']:.4f}; speed-up {ref[n]['s'] / d[n]['s']:.2f}"
               f"{'' if n in ok else '  (default less accurate: not counted)'}")
-    bias = max(float(np.abs(d[n]["mean"]).max()) for n in a.scenes)
-    print(f"default_max_abs_mean_residual_px={bias:.4f}")
     speedup = sum(ref[n]["s"] for n in ok) / sum(d[n]["s"] for n in ok) if ok else float("nan")
+    with_coarse = (sum(ref[n]["s"] + ref[n]["coarse"] for n in ok) / sum(d[n]["s"] + d[n]["coarse"] for n in ok)
+                   if ok else float("nan"))
+    bias = max(float(np.abs(r["mean"]).max()) for r, _ in paired.values())
+    worst = max(paired, key=lambda n: float(np.abs(paired[n][0]["mean"]).max()))
+    region_speedup = min(w["s"] / (r["s"] + r["coarse"]) for r, w in paired.values())
+    slowest = min(paired, key=lambda n: paired[n][1]["s"] / (paired[n][0]["s"] + paired[n][0]["coarse"]))
+    print(f"equal_accuracy_speedup with the coarse pass counted in both: {with_coarse:.2f}")
+    print(f"largest |mean residual| of the default: {worst}")
+    print(f"smallest region speed-up: {slowest} (regions and coarse pass against the whole frame)")
+    print(f"default_max_abs_mean_residual_px={bias:.4f}")
+    print(f"region_speedup_min={region_speedup:.2f}")
     print(f"equal_accuracy_speedup={speedup:.2f}")
     from _docs import documented_run, write_table  # benchmarks/ is the script's sys.path[0]
     if documented_run(ap, a, ignore=("plot",)):
         write_table("benchmarks/check", "render-efficiency", docs_table(by, a.scenes))
+        write_table("benchmarks/check", "region-path", region_table(paired))
     return 0
+
+
+def region_table(paired):
+    """Region path against whole frames per shipped scene (``region_against_whole``)."""
+    from _docs import markdown_table
+    rows = []
+    for n, (r, w) in paired.items():
+        rows.append([n, f"{r['path']['regions']['count']}", f"{100 * r['path']['regions']['share']:.3g}",
+                     f"{r['s']:.2f} + {r['coarse']:.2f}", f"{w['s']:.2f}", f"{w['s'] / (r['s'] + r['coarse']):.1f}",
+                     f"{r['total']:.2f}", f"{w['total']:.2f}", f"{r['rms']:.4f}",
+                     f"{r['mean'][0]:+.4f}, {r['mean'][1]:+.4f}",
+                     "identical" if r["residuals"] == w["residuals"] else "differ",
+                     f"{r['total'] - r['s'] - r['coarse']:.2f}"])
+    return markdown_table(["scene", "regions", "share %", "region render s (+ coarse)", "whole frame s",
+                           "speed-up", "check s", "check s, whole", "RMS px", "mean u, v px", "residuals",
+                           "outside render s"], rows)
 
 
 # the settings docs/benchmarks/check.md shows ("a selection from its table"), with their labels there;
@@ -246,7 +340,7 @@ def docs_table(by, scenes):
     from dltlab import scene_file as sf
     default = (f"**adaptive {sf.DEFAULT_SAMPLES}, {sf.DEFAULT_ADAPTIVE_THRESHOLD:g}, min {sf.DEFAULT_MIN_SAMPLES} "
                "(default)**")
-    rows = [[label or default, *(f"{by[s][n]['s']:.2f} / {by[s][n]['rms']:.4f}" for n in scenes)]
+    rows = [[label or default, *(f"{by[s][n]['s']:.3f} / {by[s][n]['rms']:.4f}" for n in scenes)]
             for s, label in DOCS_ROWS.items()]
     return markdown_table(["setting", f"{scenes[0]} s / RMS", *scenes[1:]], rows)
 

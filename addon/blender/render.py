@@ -118,35 +118,52 @@ def _border(r, x0, y0, x1, y1, width_px, height_px):
     r.border_min_y, r.border_max_y = (height_px - y1 + 0.25) / height_px, min(1.0, (height_px - y0 + 0.25) / height_px)
 
 
-def render_regions(scene, regions, path, tmp_dir):
-    """Render only the pixel boxes ``regions`` (R, 4) [x0, y0, x1, y1) and write them into
-    an otherwise black 16-bit grey PNG of the whole frame at ``path`` (``check.regions``:
-    the same pixels as a whole-frame render). Returns the seconds of the render calls."""
+def render_regions(scene, plan, tmp_dir):
+    """Render the regions of ``plan`` (``check.regions.Plan``: pixel boxes [x0, y0, x1, y1)),
+    each with Cycles' render border cropped to it, and composite each one's own target
+    boxes into an otherwise black frame (the same pixels as a whole-frame render). Returns
+    (the (H, W) uint16 composite, the seconds of the render calls); ``write_png`` writes it
+    as ``render_still`` would.
+
+    Persistent data is on while the regions render: Cycles then builds the scene once, not
+    once per region (a region's fixed cost falls from about 31 ms to 5 ms on closerange-aruco;
+    ``benchmarks/render_efficiency.py`` measures the whole), and the pixels are the same
+    (``tests/blender/test_region_render.py``)."""
     import cv2
     import numpy as np
-
-    from ..atomic import write_with
 
     r = scene.render
     W, H = r.resolution_x, r.resolution_y
     frame = np.zeros((H, W), np.uint16)
     tile = Path(tmp_dir) / "region.png"
     total = 0.0
+    persistent = r.use_persistent_data
+    r.use_persistent_data = True
     try:
-        for x0, y0, x1, y1 in regions:
+        for k, (x0, y0, x1, y1) in enumerate(plan.regions):
             _border(r, int(x0), int(y0), int(x1), int(y1), W, H)
             total += render_still(scene, tile)
             crop = cv2.imread(str(tile), cv2.IMREAD_UNCHANGED)
             if crop is None or crop.shape != (y1 - y0, x1 - x0):
                 raise RuntimeError(f"the region [{x0}, {y0}, {x1}, {y1}) rendered as "
                                    f"{None if crop is None else crop.shape}, not {(y1 - y0, x1 - x0)}")
-            frame[y0:y1, x0:x1] = crop
+            for bx0, by0, bx1, by1 in plan.boxes[plan.owner == k]:
+                frame[by0:by1, bx0:bx1] = crop[by0 - y0:by1 - y0, bx0 - x0:bx1 - x0]
     finally:
         r.use_border = False
         r.use_crop_to_border = False
+        r.use_persistent_data = persistent
         tile.unlink(missing_ok=True)
+    return frame, total
+
+
+def write_png(path, frame):
+    """A composite (``render_regions``) as a 16-bit grey PNG at ``path``, atomically."""
+    import cv2
+
+    from ..atomic import write_with
+
     write_with(path, lambda tmp: cv2.imwrite(str(tmp), frame))
-    return total
 
 
 def render_coarse(scene, tmp_dir, percent, samples):

@@ -240,7 +240,8 @@ def _render_and_timing(rep):
     if t:
         rows += [("time in all", f"{_f(t.get('total'), '.2f')} s"),
                  ("the render call", f"{_f(t.get('render'), '.2f')} s"),
-                 ("outside the render", f"{_f(t.get('outside_render'), '.2f')} s")]
+                 ("outside the render", f"{_f(t.get('outside_render'), '.2f')} s"),
+                 ("by stage", _e(report.stages_text(t)))]
     if not rows:
         out.append('<p class="note">Not recorded.</p>')
     else:

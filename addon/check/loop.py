@@ -16,6 +16,7 @@ from pathlib import Path
 from .. import figures, scene_file
 from ..atomic import write_json, write_text
 from ..detect import Detections, read_image
+from ..detect.image import as_float
 from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
 from . import analysis, html_report, observe, overlay, regions, report
@@ -107,30 +108,39 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
         yield STAGES[0]
         truth_iop, truth_eop, model = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
         truth_dist = camera.read_distortion(cam)
+        marks = {"scene": time.perf_counter()}     # when each stage ended (report.timing)
         t_render = 0.0
         path = {"path": "none (noise-free: true projections)"}
         img, pred, a, failed = None, None, None, None
         det = Detections.empty()
+        why_whole = None if full_frame else regions.whole_frame_reason(sc)
         if noise_free:
             yield f"{STAGES[1]}: skipped (noise-free: true projections of Blender's camera)"
             yield f"{STAGES[2]}: skipped"
         else:
             yield STAGES[1]
-            if full_frame:
+            if full_frame or why_whole:
                 t_render = render.render_still(bscene, staging / "render.png")
-                path = {"path": "full frame"}
+                path = {"path": "full frame", **({"why": why_whole} if why_whole else {})}
             else:
-                t_render, path = _render_regions(sc, bscene, staging, truth_iop, truth_eop, truth_dist)
+                try:
+                    t_render, path = _render_regions(sc, bscene, staging, truth_iop, truth_eop, truth_dist)
+                except StageFailed as exc:     # the composite, not Blender: a failed check
+                    failed, path = exc, {"path": "regions (failed)"}
             yield f"{STAGES[2]} (rendered in {t_render:.2f} s)"
-        try:
-            with stage("detection"):
-                if noise_free:
-                    det = observe.true_projections(sc, truth_iop, truth_eop, truth_dist)
-                else:
-                    img = read_image(staging / "render.png")
-                    det, pred = observe.detect_targets(sc, img)
-        except StageFailed as exc:
-            failed = exc
+        marks["render"] = time.perf_counter()
+        if failed is None:
+            try:
+                with stage("detection"):
+                    if noise_free:
+                        det = observe.true_projections(sc, truth_iop, truth_eop, truth_dist)
+                    else:
+                        # the region path's composite is in memory: the PNG need not be decoded again
+                        img = as_float(path["frame"]) if "frame" in path else read_image(staging / "render.png")
+                        det, pred = observe.detect_targets(sc, img)
+            except StageFailed as exc:
+                failed = exc
+        marks["detection"] = time.perf_counter()
         yield f"{STAGES[3]} ({len(det.ids)} of {len(sc.ids)} matched)"
         if failed is None and len(det.ids) >= MIN_VISIBLE:
             try:
@@ -140,6 +150,7 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
                                          projection_depth=projection_depth)
             except StageFailed as exc:
                 failed = exc
+        marks["analysis"] = time.perf_counter()
         yield STAGES[4]
         found = (sc, scene_path, model, det, truth_iop, truth_eop, noise_free, img, pred, staging, path)
         if failed is None:
@@ -147,7 +158,7 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
                 with stage("report"):
                     rep, names = _outputs(*found, a)
                     _render_path(rep, path)
-                    rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+                    rep["timing_s"] = report.timing(t0, marks, t_render)
                     md = report.markdown(rep)
                     page = html_report.page(rep, names)
             except StageFailed as exc:
@@ -155,7 +166,7 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
         if failed is not None:
             rep, names = _failure_outputs(*found, failed)
             _render_path(rep, path)
-            rep["timing_s"] = report.timing(time.perf_counter() - t0, t_render)
+            rep["timing_s"] = report.timing(t0, marks, t_render)
             md, page = _markdown(rep), _html(rep, names)
         write_text(staging / "report.md", md)
         write_text(staging / "report.html", page)
@@ -226,15 +237,20 @@ def _render_regions(sc, bscene, staging, iop, eop, dist):
     coarse, t_coarse = render.render_coarse(bscene, staging, regions.COARSE_PERCENT, regions.COARSE_SAMPLES)
     escaped = regions.escaped(coarse, plan, sc.width_px, sc.height_px)
     with stage("render"):
-        t = render.render_regions(bscene, plan, staging / "render.png", staging)
-    return t + t_coarse, {"path": "regions", "regions": plan, "escaped": escaped, "coarse_s": t_coarse,
-                          "share": regions.share(plan, sc.width_px, sc.height_px)}
+        frame, t = render.render_regions(bscene, plan, staging)
+        if regions.touches_edge(frame, plan):
+            # a footprint predicted too small (ours, not the user's): the whole frame instead
+            t += render.render_still(bscene, staging / "render.png")
+            return t + t_coarse, {"path": "full frame", "why": regions.EDGE_REASON}
+        render.write_png(staging / "render.png", frame)
+    return t + t_coarse, {"path": "regions", "regions": plan.regions, "frame": frame, "escaped": escaped,
+                          "coarse_s": t_coarse, "share": regions.share(plan, sc.width_px, sc.height_px)}
 
 
 def _render_path(rep, path):
     """The render path into the report: which ran, the regions and their share, the coarse
     pass; a coarse pixel bright outside every region fails the check."""
-    r = rep["render_path"] = {"path": path["path"]}
+    r = rep["render_path"] = {k: path[k] for k in ("path", "why") if k in path}
     if path["path"] != "regions":
         return
     plan, esc = path["regions"], path["escaped"]

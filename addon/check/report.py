@@ -9,6 +9,7 @@ observations) the detection RMS is within the scene's tolerance.
 """
 
 import math
+import time
 
 from ..core.dlt import dlt_from_orientation
 from ..core.rotation import wrap_angle
@@ -78,8 +79,24 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
     }
 
 
-def timing(total_s, render_s):
-    return {"total": total_s, "render": render_s, "outside_render": total_s - render_s}
+def timing(t0, marks, render_s):
+    """The report's ``timing_s``: the total from ``t0`` (perf_counter) to now, the render
+    calls' seconds, the rest, and ``stages``: the seconds of each stage, from ``marks``
+    {stage: perf_counter when it ended} in order ("scene": building the Blender scene and
+    reading its camera back; "render": the render calls and the PNG write; "report": the
+    figures, the overlay and the report, up to now)."""
+    now = time.perf_counter()
+    stages, last = {}, t0
+    for name, t in marks.items():
+        stages[name], last = t - last, t
+    stages["report"] = now - last
+    return {"total": now - t0, "render": render_s, "outside_render": now - t0 - render_s, "stages": stages}
+
+
+def stages_text(t) -> str:
+    """'scene 0.10 s, render 0.30 s, ...': the seconds of each stage (``timing``)."""
+    st = (t or {}).get("stages")
+    return ", ".join(f"{k} {v:.2f} s" for k, v in st.items()) if st else "not recorded"
 
 
 def render_settings(sc):
@@ -93,7 +110,7 @@ def render_path_text(p) -> str:
     if not p:
         return "not recorded"
     if p["path"] != "regions":
-        return p["path"]
+        return p["path"] + (f" ({p['why']})" if p.get("why") else "")
     return (f"{p['regions']['count']} regions, {100 * p['regions']['share']:.2g} % of the frame, after a "
             f"{p['coarse_pass']['percent']} % coarse pass of {p['coarse_pass']['samples']} samples "
             f"({p['coarse_pass']['seconds']:.2f} s; {p['coarse_pass']['escaped_pixels']} pixels bright outside)")
@@ -143,5 +160,6 @@ def markdown(rep):
               f"Pass rule: every |error| <= {rep['tolerances']['sigma_factor']} sigma and detection RMS <= "
               f"{rep['tolerances']['detection_rms_px']} px.", "",
               f"Time: {rep['timing_s']['total']:.2f} s in all, render call {rep['timing_s']['render']:.2f} s, "
-              f"outside the render {rep['timing_s']['outside_render']:.2f} s.", ""]
+              f"outside the render {rep['timing_s']['outside_render']:.2f} s; by stage: "
+              f"{stages_text(rep['timing_s'])}.", ""]
     return "\n".join(lines)

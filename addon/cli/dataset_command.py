@@ -15,7 +15,7 @@ def cmd_dataset(args):
     opts = {k: getattr(args, k) for k in POSE_OPTIONS}
     summary = generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
                                args.resume, args.min_visible, progress=not args.json, scheduler=args.scheduler,
-                               vary_iop=args.vary_iop, **opts)
+                               vary_iop=args.vary_iop, full_frame=args.full_frame, **opts)
     if args.json:
         emit(summary)
     else:

@@ -127,6 +127,8 @@ def build_parser():
                     help="each view its own interior orientation, drawn from the seed and the view: principal "
                          "distance (cx and cy alike) within +-2 %%, principal point within +-1 %% of the frame's "
                          "width and height, each non-zero distortion coefficient within +-10 %% of its value")
+    ds.add_argument("--full-frame", action="store_true",
+                    help="render whole frames, not only the regions the targets cover (the same images, slower)")
     ds.set_defaults(func=cmd_dataset, parser=ds)
     ds_sub = ds.add_subparsers(dest="dataset_cmd", parser_class=Parser, title="subcommands", metavar="verify")
     v = ds_sub.add_parser("verify", help="re-check a dataset's checksums and ground truth")

@@ -2,6 +2,7 @@
 Dask distributed cluster (``run_dask``). Each worker renders a slice of the jobs with
 its own bpy, building the Blender scene once (``worker.render_views``)."""
 
+import functools
 import multiprocessing as mp
 import os
 import queue as queue_mod
@@ -58,17 +59,22 @@ def run_local(cfg, out, jobs, workers, progress, task=render_views, unit="view",
                 p.join()
     bad = [p.exitcode for p in procs if p.exitcode != 0]
     if bad:
-        kept = ("the views they finished are kept: rerun with --resume" if task is render_views
-                else "nothing was written")
+        kept = ("the views they finished are kept: rerun with --resume"
+                if getattr(task, "func", task) is render_views else "nothing was written")
         raise SetupError(f"{len(bad)} worker process(es) died (exit codes {bad}); {kept}")
 
 
-def _dask_task(cfg, out, jobs, threads):
-    render_views(cfg, out, jobs, threads)
+def dataset_task(full_frame):
+    """The task that renders a dataset's views (``worker.render_views``), whole frames or not."""
+    return functools.partial(render_views, full_frame=True) if full_frame else render_views
+
+
+def _dask_task(cfg, out, jobs, threads, full_frame=False):
+    render_views(cfg, out, jobs, threads, full_frame=full_frame)
     return [j[0] for j in jobs]
 
 
-def run_dask(cfg, out, jobs, workers, progress, scheduler):
+def run_dask(cfg, out, jobs, workers, progress, scheduler, full_frame=False):
     """The same jobs on a Dask distributed cluster: ``scheduler`` is an address
     (tcp://host:port, workers sharing DIR's file system) or "local" for a LocalCluster of
     ``workers`` single-threaded worker processes. One task per worker's slice of views, so
@@ -95,7 +101,8 @@ def run_dask(cfg, out, jobs, workers, progress, scheduler):
     try:
         n = max(1, min(len(jobs), len(client.scheduler_info()["workers"]) or workers))
         threads = _threads_per_worker(n) if scheduler == "local" else 0
-        futures = [client.submit(_dask_task, cfg, str(out), jobs[k::n], threads, pure=False) for k in range(n)]
+        futures = [client.submit(_dask_task, cfg, str(out), jobs[k::n], threads, full_frame, pure=False)
+                   for k in range(n)]
         with tqdm(total=len(jobs), unit="view", disable=not progress, desc="rendering (dask)") as bar:
             for fut in as_completed(futures):
                 bar.update(len(fut.result()))

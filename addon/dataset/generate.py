@@ -31,7 +31,7 @@ from ..atomic import is_temporary, write_json
 from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
 from .config import parse_shard, plan, settings, view_intrinsics
-from .executors import run_dask, run_local
+from .executors import dataset_task, run_dask, run_local
 from .intrinsics import to_job
 from .manifest import finish
 from .worker import JSON_FORMAT, view_path
@@ -42,9 +42,12 @@ def complete_views(out, n):
 
 
 def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
-             min_visible=MIN_VISIBLE, progress=True, scheduler=None, vary_iop=False, **pose_options):
+             min_visible=MIN_VISIBLE, progress=True, scheduler=None, vary_iop=False, full_frame=False,
+             **pose_options):
     """Render a dataset (or this shard of it). Returns a summary dict. ``vary_iop``: each
-    view its own IOP and distortion (``intrinsics``)."""
+    view its own IOP and distortion (``intrinsics``). ``full_frame``: render whole frames,
+    not the regions the targets cover (``worker``); the images are the same, so it is not
+    a setting of the dataset and a resume may change it."""
     sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop)
     si, sn = parse_shard(shard)
     if not (isinstance(workers, int) and workers >= 1):
@@ -78,9 +81,9 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
         redrawn += r
         jobs.append((v, eop.as_array().tolist(), r, to_job(view_iop)))
     if scheduler:
-        run_dask(cfg, out, jobs, workers, progress, scheduler)
+        run_dask(cfg, out, jobs, workers, progress, scheduler, full_frame)
     else:
-        run_local(cfg, out, jobs, workers, progress)
+        run_local(cfg, out, jobs, workers, progress, task=dataset_task(full_frame))
     present = complete_views(out, views)
     summary = {"views": views, "rendered": len(jobs), "present": len(present), "redrawn": redrawn,
                "complete": len(present) == views, "shard": f"{si}/{sn}"}

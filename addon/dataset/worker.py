@@ -3,16 +3,25 @@
 --vary-iop its interior orientation and distortion are placed again (``camera.place``).
 The ground truth holds the camera read back from Blender: IOP, EOP and distortion.
 
+The render: only the regions the targets cover, composited into the whole frame
+(``check.regions``: the same pixels as a whole-frame render), where that rule applies
+(Cycles: ``regions.whole_frame_reason``) and unless --full-frame; a view one of whose
+regions is lit at its edge (a footprint predicted too small: ``regions.touches_edge``) is
+rendered again as a whole frame, so a view is never cut.
+
 Per view, each file under a temporary name and renamed (``atomic``): the render
 (``NNNNNN.png``), the detections (``NNNNNN.det.json``) and last the ground truth
 (``NNNNNN.json``), whose presence marks the view complete.
 """
 
+import sys
+import tempfile
 from dataclasses import replace
 from pathlib import Path
 
 from .. import scene_file
 from ..atomic import write_json, write_with
+from ..check import regions
 from ..check.observe import detect_targets
 from ..core import Eop
 from ..detect import read_image
@@ -26,13 +35,33 @@ def view_path(out, view, suffix):
     return Path(out) / "views" / f"{view:06d}{suffix}"
 
 
-def render_views(cfg, out, jobs, threads, on_done=None):
+def render_views(cfg, out, jobs, threads, on_done=None, full_frame=False):
     """Render ``jobs`` [(view, EOP values, redraws[, the view's intrinsics or None:
     ``intrinsics.to_job``])] of the dataset ``cfg`` into ``out``,
-    calling ``on_done(view)`` after each."""
-    from ..blender import build, camera, render
-
+    calling ``on_done(view)`` after each; ``full_frame``: whole frames, no regions."""
     sc = replace(scene_file.validate(cfg["scene"], "dataset scene"), threads=threads)
+    with tempfile.TemporaryDirectory(prefix="dltlab-regions-") as tiles:
+        _render_views(sc, out, jobs, on_done, full_frame or regions.whole_frame_reason(sc) is not None, tiles)
+
+
+def render_view(bscene, cam, vsc, path, tiles, full_frame):
+    """Render the view's image to ``path``: its regions composited, or the whole frame."""
+    from ..blender import camera, render
+
+    if not full_frame:
+        iop, eop, _ = camera.read_camera(cam, bscene, vsc.pitch_mm, vsc.origin)
+        plan = regions.plan(regions.target_boxes(vsc, iop, eop, camera.read_distortion(cam)))
+        frame, _ = render.render_regions(bscene, plan, tiles)
+        if not regions.touches_edge(frame, plan):
+            render.write_png(path, frame)
+            return
+        print(f"[dltlab dataset] {Path(path).name}: {regions.EDGE_REASON}", file=sys.stderr, flush=True)
+    write_with(path, lambda tmp: render.render_still(bscene, tmp))
+
+
+def _render_views(sc, out, jobs, on_done, full_frame, tiles):
+    from ..blender import build, camera
+
     bscene, cam = build.fresh_scene(sc)
     for view, eop_values, redraws, *extra in jobs:
         view_iop = extra[0] if extra else None
@@ -42,7 +71,8 @@ def render_views(cfg, out, jobs, threads, on_done=None):
             camera.place(cam, bscene, vsc.iop, eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin,
                          sc.camera_model, vsc.dist)
         build.move_camera(cam, eop, sc)
-        png = write_with(view_path(out, view, ".png"), lambda tmp: render.render_still(bscene, tmp))
+        png = view_path(out, view, ".png")
+        render_view(bscene, cam, vsc, png, tiles, full_frame)
         iop_b, eop_b, _ = camera.read_camera(cam, bscene, sc.pitch_mm, sc.origin)
         dist_b = camera.read_distortion(cam)
         det, _ = detect_targets(replace(vsc, eop=eop), read_image(png))

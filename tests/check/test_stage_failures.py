@@ -153,13 +153,16 @@ def test_a_pose_fit_that_raises_a_bug_is_a_failed_detection(tmp_path, monkeypatc
 
 
 @pytest.mark.blender
-def test_a_render_that_cannot_be_read_back_is_kept(tmp_path, monkeypatch, capfd):
-    """read_image's InputError on the check's own render: a detection failure, not bad
-    input; the render is kept, and with no image there is no overlay."""
+@pytest.mark.parametrize("reader,args", [("read_image", ("--full-frame",)), ("as_float", ())],
+                         ids=["full-frame", "regions"])
+def test_a_render_that_cannot_be_read_back_is_kept(tmp_path, monkeypatch, capfd, reader, args):
+    """The reader's InputError on the check's own render (the PNG read back, or the region
+    path's composite taken from memory): a detection failure, not bad input; the render is
+    kept, and with no image there is no overlay."""
     pytest.importorskip("bpy")
-    calls = _inject(monkeypatch, "dltlab.check.loop.read_image", InputError)
+    calls = _inject(monkeypatch, f"dltlab.check.loop.{reader}", InputError)
     out = tmp_path / "out"
-    rc, captured = _check(capfd, SMALL, out)
+    rc, captured = _check(capfd, SMALL, out, *args)
     assert calls and rc == 1, captured.err[-2000:]
     _assert_failed_in(out, captured, "detection", InputError, drawn=False)
 

@@ -1,12 +1,14 @@
 """``dltlab dataset`` with a distorted camera and with --vary-iop: ground truth with the
 coefficients, ``verify``, and the exports read back by cv2, pycolmap and the BOP format's
-definition (real Blender renders, small: 320x240, 3 views, 8 samples)."""
+definition (real Blender renders, small: 320x240, 3 views, 8 samples); the region path's
+views (``dataset.worker.render_view``) against whole frames."""
 
 import json
 import subprocess
 import sys
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -60,6 +62,7 @@ def varied(scene, tmp_path_factory):
     out = tmp_path_factory.mktemp("vary") / "ds"
     p = run("--scene", scene, "--views", VIEWS, "--out", out, "--seed", 4, "--vary-iop")
     assert p.returncode == 0, p.stderr[-2000:]
+    (out.parent / "stderr.txt").write_text(p.stderr)
     return out
 
 
@@ -189,3 +192,55 @@ def test_vary_iop_is_the_same_for_a_shard(scene, varied, tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     assert (tmp_path / "sh" / "views" / "000001.json").read_bytes() == \
         (varied / "views" / "000001.json").read_bytes()
+
+def _images(folder):
+    return [cv2.imread(str(folder / "views" / f"{v:06d}.png"), cv2.IMREAD_UNCHANGED) for v in range(VIEWS)]
+
+
+def test_region_views_are_the_whole_frames_pixel_for_pixel(scene, varied, tmp_path):
+    whole = tmp_path / "whole"
+    p = run("--scene", scene, "--views", VIEWS, "--out", whole, "--seed", 4, "--vary-iop", "--full-frame")
+    assert p.returncode == 0, p.stderr[-2000:]
+    for a, b in zip(_images(varied), _images(whole)):
+        assert a.dtype == b.dtype == np.uint16 and a.shape == b.shape == (240, 320)
+        assert np.array_equal(a, b) and a.max() > 60000
+    for v in range(VIEWS):     # the truth and the detections, byte for byte
+        for suffix in (".json", ".det.json"):
+            name = f"{v:06d}{suffix}"
+            assert (varied / "views" / name).read_bytes() == (whole / "views" / name).read_bytes(), name
+    # the varied views were composites, not whole frames rendered after a failed region render
+    assert "reached the edge of its region" not in (varied.parent / "stderr.txt").read_text()
+
+
+def test_a_region_lit_at_its_edge_renders_the_whole_frame(scene, monkeypatch, tmp_path, capfd):
+    """Regions predicted smaller than the targets' images (the margin made negative): the
+    composite is lit at a region's edge, and the view is the whole frame all the same."""
+    from dltlab.check import regions
+    from dltlab.dataset import worker
+    from dltlab.scene_file import validate
+
+    cfg = {"scene": json.loads(scene.read_text())}
+    job = [(0, validate(cfg["scene"], "s").eop.as_array().tolist(), 0)]
+    out = tmp_path / "ds"
+    (out / "views").mkdir(parents=True)
+    worker.render_views(cfg, out, job, threads=0, full_frame=True)
+    whole = cv2.imread(str(out / "views" / "000000.png"), cv2.IMREAD_UNCHANGED)
+    monkeypatch.setattr(regions, "MARGIN_PX", -2)
+    (out / "views" / "000000.json").unlink()
+    worker.render_views(cfg, out, job, threads=0)
+    assert regions.EDGE_REASON in capfd.readouterr().err
+    assert np.array_equal(cv2.imread(str(out / "views" / "000000.png"), cv2.IMREAD_UNCHANGED), whole)
+
+
+def test_touches_edge_is_the_region_border_only():
+    from dltlab.check.regions import touches_edge
+
+    f = np.zeros((40, 60), np.uint16)
+    f[10:20, 10:20] = 65535
+    assert not touches_edge(f, [[8, 8, 22, 22]])
+    assert touches_edge(f, [[8, 8, 19, 22]])            # the right edge cuts the square
+    g = np.zeros((40, 60), np.float32)
+    g[0:5, 0:5] = 1.0
+    assert not touches_edge(g, [[0, 0, 7, 7]])          # the frame's own edge is no region edge
+    g[6, 3] = 2e-3
+    assert touches_edge(g, [[0, 0, 7, 7]])

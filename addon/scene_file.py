@@ -84,6 +84,43 @@ _BOARD = {
     },
 }
 
+# Images as a real camera takes them (docs/check.md, "Scene files"): every block optional
+# and off by default, so a scene without them renders byte for byte as before.
+SENSOR = {
+    "type": "object", "additionalProperties": False, "required": ["full_well_e", "read_noise_e", "bit_depth"],
+    "description": "the sensor after the render, in linear light (``sensor``): full white is full_well_e "
+                   "electrons, then photon shot noise, Gaussian read noise and quantisation to bit_depth, seeded",
+    "properties": {"full_well_e": {"type": "number", "exclusiveMinimum": 0, "maximum": 1e7},
+                   "read_noise_e": {"type": "number", "minimum": 0, "maximum": 1e5},
+                   "bit_depth": {"enum": [8, 12, 16]},
+                   "seed": {"type": "integer", "minimum": 0}},
+}
+APERTURE = {
+    "type": "object", "additionalProperties": False, "required": ["f_number", "focus_distance"],
+    "description": "a thin lens: the f-number and the distance in focus (ground units, along the optical "
+                   "axis); the truth stays the chief ray's projection",
+    "properties": {"f_number": {"type": "number", "exclusiveMinimum": 0},
+                   "focus_distance": {"type": "number", "exclusiveMinimum": 0}},
+}
+MOTION = {
+    "type": "object", "additionalProperties": False, "required": ["exposure_s"],
+    "description": "the camera moving linearly through the exposure (ground units per second, degrees of "
+                   "omega, phi, kappa per second), rows read top to bottom over readout_s (0: a global shutter)",
+    "properties": {"velocity": _VEC3, "angular_velocity_deg_s": _VEC3,
+                   "exposure_s": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
+                   "readout_s": {"type": "number", "minimum": 0, "maximum": 10}},
+}
+MATERIALS = ("emissive", "printed")
+_MATERIAL = {"enum": list(MATERIALS),
+             "description": "emissive (default: white on the black world) or printed (diffuse prints on a "
+                            "textured background plane under the scene's light)"}
+LIGHT = {
+    "type": "object", "additionalProperties": False, "required": ["kind"],
+    "description": "the light of printed targets: a sun or an area light, its direction drawn from seed",
+    "properties": {"kind": {"enum": ["sun", "area"]}, "seed": {"type": "integer", "minimum": 0},
+                   "strength": {"type": "number", "exclusiveMinimum": 0}},
+}
+
 SCHEMA = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "dltlab scene",
@@ -111,6 +148,9 @@ SCHEMA = {
                                "properties": {k: _NUM for k in DISTORTION_NAMES},
                                "description": "Brown-Conrady coefficients in OpenCV's meaning and "
                                               "order (dltlab.core.distortion); missing ones are 0"},
+                "sensor": SENSOR,
+                "aperture": APERTURE,
+                "motion": MOTION,
             },
         },
         "targets": {
@@ -124,7 +164,7 @@ SCHEMA = {
                 "oneOf": [{"required": ["boards"]}, {"required": list(BOARD_KEYS)}],
                 "properties": {"kind": {"const": "charuco"}, "dictionary": {"type": "string", "pattern": "^DICT_"},
                                "boards": {"type": "array", "minItems": 1, "items": _BOARD},
-                               **_BOARD["properties"]},
+                               "material": _MATERIAL, **_BOARD["properties"]},
             },
             "else": {
                 "additionalProperties": False,
@@ -135,6 +175,7 @@ SCHEMA = {
                     "normal": {"oneOf": [{"const": "camera"}, _VEC3],
                                "description": "'camera' (face the perspective centre) or a ground vector"},
                     "dictionary": {"type": "string", "pattern": "^DICT_"},
+                    "material": _MATERIAL,
                     "points": {
                         "type": "array", "minItems": 6,
                         "items": {
@@ -163,6 +204,7 @@ SCHEMA = {
                 "threads": {"type": "integer", "minimum": 0},
             },
         },
+        "light": LIGHT,
         "origin": {**_VEC3, "description": "local origin subtracted before Blender (default: target centroid)"},
         "approximate": {
             "type": "object", "additionalProperties": False,
@@ -223,6 +265,11 @@ class Scene:
     dist: Distortion | None = None                # lens distortion (OpenCV's meaning); None: none
     adaptive_threshold: float = 0.0               # Cycles' adaptive sampling: noise threshold, 0 = off
     min_samples: int = 0                          # ... and its least samples per pixel (0: Cycles chooses)
+    sensor: dict | None = None                    # camera.sensor (``sensor``); None: the ideal render
+    aperture: dict | None = None                  # camera.aperture: {f_number, focus_distance}; None: a pinhole
+    motion: dict | None = None                    # camera.motion, defaults filled (``motion``); None: still
+    material: str = "emissive"                    # targets.material
+    light: dict | None = None                     # the light of printed targets, defaults filled
     raw: dict = field(repr=False, default_factory=dict)
 
     @property
@@ -282,7 +329,8 @@ def validate(data, source="scene"):
         approx_seed=int(ap.get("seed", 0)),
         approx_focal_fraction=float(ap.get("focal_fraction", 0.0)),
         sigma_factor=float(tol.get("sigma_factor", DEFAULT_SIGMA_FACTOR)),
-        detection_rms_px=float(tol.get("detection_rms_px", DEFAULT_DETECTION_RMS_PX)), raw=data)
+        detection_rms_px=float(tol.get("detection_rms_px", DEFAULT_DETECTION_RMS_PX)), raw=data,
+        **_imaging(data, source))
     _check_visibility(scene, source)
     zero = np.flatnonzero(np.linalg.norm(scene.target_normals(), axis=1) == 0)
     if len(zero):
@@ -297,6 +345,39 @@ def validate(data, source="scene"):
                          f"a distortion or model 'custom'), which only {CUSTOM_CAMERA_ENGINE} renders; "
                          f"got {scene.engine}")
     return scene
+
+
+DEFAULT_SENSOR_SEED = 0
+DEFAULT_LIGHT = {"kind": "sun", "seed": 0, "strength": 3.0}
+
+
+def _imaging(data, source):
+    """The Scene fields of the camera's sensor, aperture and motion and of the targets'
+    material and light, defaults filled; InputError for what the engine cannot render."""
+    cam, tg, rd = data["camera"], data["targets"], data["render"]
+    out = {"material": tg.get("material", "emissive")}
+    if "sensor" in cam:
+        out["sensor"] = {"seed": DEFAULT_SENSOR_SEED, **cam["sensor"]}
+    if "aperture" in cam:
+        out["aperture"] = dict(cam["aperture"])
+    if "motion" in cam:
+        m = cam["motion"]
+        out["motion"] = {"velocity": [0.0, 0.0, 0.0], "angular_velocity_deg_s": [0.0, 0.0, 0.0], "readout_s": 0.0,
+                         **m}
+    if "light" in data and out["material"] != "printed":
+        raise InputError(f"{source}: light: a light is for printed targets (targets.material 'printed'); "
+                         "emissive targets need none")
+    if out["material"] == "printed":
+        out["light"] = {**DEFAULT_LIGHT, **data.get("light", {})}
+    if rd["engine"] != "CYCLES":
+        for key, what in (("aperture", "camera.aperture"), ("motion", "camera.motion")):
+            if key in out:
+                raise InputError(f"{source}: {what}: {rd['engine']} renders neither depth of field nor motion "
+                                 "blur; use CYCLES")
+        if out["material"] == "printed":
+            raise InputError(f"{source}: targets.material: printed targets need Cycles' light transport; "
+                             f"{rd['engine']} shades flat; use CYCLES")
+    return out
 
 
 def target_points(tg, source, where="targets"):

@@ -36,9 +36,12 @@ _S = scene_file.SCHEMA["properties"]
 _NUM = {"type": "number"}
 _POS = {"type": "number", "exclusiveMinimum": 0}
 _VEC3 = {"type": "array", "items": _NUM, "minItems": 3, "maxItems": 3}
+# a rig's cameras are ideal: the sensor, aperture and motion blocks of a scene's camera are for
+# `dltlab dataset` and `dltlab check`, and a rig file refuses them (an unknown key)
 _CAMERA = {**_S["camera"], "required": ["id", *_S["camera"]["required"]],
            "properties": {"id": {"type": "string", "minLength": 1, "pattern": "^[A-Za-z0-9_.-]+$"},
-                          **_S["camera"]["properties"]}}
+                          **{k: v for k, v in _S["camera"]["properties"].items()
+                             if k not in ("sensor", "aperture", "motion")}}}
 _TEST = {
     "type": "object", "additionalProperties": False,
     "oneOf": [{"required": ["points"]}, {"required": ["wand"]}],

@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/projection_frame.py
 	$(BIN)/python benchmarks/score_opencv.py
 	$(BIN)/python benchmarks/rig_accuracy.py
+	$(BIN)/python benchmarks/degradation.py
 
 # The shipped rig: four cameras calibrated from a frame, a wand measured in 3-D (docs/rig.md).
 rig: $(STAMP)

@@ -51,3 +51,4 @@ nav:
       - Scoring OpenCV's pipeline: benchmarks/score.md
       - A rig's 3-D accuracy: benchmarks/rig.md
       - Datasets: benchmarks/dataset.md
+      - Images as cameras take them: benchmarks/degradation.md

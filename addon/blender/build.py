@@ -4,7 +4,9 @@ the targets and the render settings. The command line builds a fresh scene
 
 import bpy
 
+from ..motion import Motion
 from . import camera, render, targets
+from .camera import motion as camera_motion
 
 
 def fresh_scene(sc):
@@ -24,17 +26,26 @@ def apply_scene(sc, scene, cam=None, pack=True):
         cam = camera.new_camera(scene)
     scene.camera = cam
     camera.place(cam, scene, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.origin, sc.camera_model,
-                 sc.dist)
+                 sc.dist, sc.aperture)
     bpy.context.view_layer.update()
     targets.build(scene, sc, pack)
+    targets.build_surroundings(scene, sc, pack)    # printed targets' background and light; else none
     camera.clip_to(cam, sc.points - sc.origin)
-    render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads, sc.adaptive_threshold, sc.min_samples)
+    render.configure(scene, sc.engine, sc.samples, sc.seed, sc.threads, sc.adaptive_threshold, sc.min_samples,
+                     sc.material)
+    camera_motion.apply(scene, cam, sc.eop, sc.origin, scene_motion(sc))
     bpy.context.view_layer.update()
     return cam
+
+
+def scene_motion(sc):
+    """The scene's camera.motion as a ``motion.Motion``, or None for a still camera."""
+    return Motion.from_block(sc.motion) if sc.motion else None
 
 
 def move_camera(cam, eop, sc):
     """Only the pose changes (a dataset view): set it, update, re-fit the clip range."""
     camera.set_pose(cam, eop, sc.origin)
+    camera_motion.apply(cam.users_scene[0], cam, eop, sc.origin, scene_motion(sc))
     bpy.context.view_layer.update()
     camera.clip_to(cam, sc.points - sc.origin)

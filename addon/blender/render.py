@@ -3,6 +3,7 @@
 Cycles on the CPU by default: black world, no denoising, no adaptive sampling, fixed seed,
 emission only (no bounces needed), 'Raw' view transform so pixel values are the linear
 emission (0 or 1, anti-aliased by Cycles' pixel filter), written as a 16-bit grey PNG.
+Printed targets (``configure``'s ``material``) add diffuse bounces and keep the rest.
 Workbench (flat lighting, material/texture colour, 32 AA samples) is a fast preview; its
 sub-pixel behaviour differs: it is biased by about 0.1 px (``benchmarks/accuracy.py``).
 """
@@ -34,13 +35,21 @@ def stdout_to_stderr():
 PNG_COMPRESSION = 15      # percent: fast to write, and lossless like any PNG
 PIXEL_FILTER_WIDTH = 1.5  # Cycles' default Blackman-Harris width, in pixels
 WORKBENCH_AA = "32"       # Workbench's anti-aliasing samples
+PRINTED_DIFFUSE_BOUNCES = 4   # printed targets: light from the background onto the targets and back
 
 
-def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0, adaptive_threshold=0.0, min_samples=0):
+def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0, adaptive_threshold=0.0, min_samples=0,
+              material="emissive"):
     """Set the render up for a check: see the module docstring. ``samples`` is Cycles'
     samples per pixel, the most of them when ``adaptive_threshold`` > 0 turns Cycles'
     adaptive sampling on (stop a pixel once its noise estimate is below the threshold, after
-    at least ``min_samples``; 0 lets Cycles choose)."""
+    at least ``min_samples``; 0 lets Cycles choose).
+
+    ``material`` "printed" (``targets``): the light transport of matte prints under the
+    scene's light, the world still black (the one light and what the prints and the
+    background reflect light the scene, so a shadow is dark): PRINTED_DIFFUSE_BOUNCES
+    diffuse bounces, no glossy, transmission or volume bounces (every material is diffuse),
+    no caustics; the view transform stays 'Raw', so pixels are linear radiance."""
     r = scene.render
     r.engine = engine
     r.film_transparent = False
@@ -81,6 +90,8 @@ def configure(scene, engine="CYCLES", samples=16, seed=0, threads=0, adaptive_th
             c.adaptive_min_samples = min_samples
         c.max_bounces = 0
         c.diffuse_bounces = c.glossy_bounces = c.transmission_bounces = c.volume_bounces = 0
+        if material == "printed":
+            c.max_bounces = c.diffuse_bounces = PRINTED_DIFFUSE_BOUNCES
         c.transparent_max_bounces = 0
         c.caustics_reflective = c.caustics_refractive = False
         c.pixel_filter_type = "BLACKMAN_HARRIS"

@@ -38,8 +38,10 @@ def camera_dict(cam_obj, base=None):
         out[f"{name}_deg"] = old if keep else math.degrees(rad)
     out.update(width_px=int(p.width_px), height_px=int(p.height_px),
                pixel_pitch_mm=_keep(b.get("pixel_pitch_mm"), p.pixel_pitch_mm))
-    if "model" in b:
-        out["model"] = b["model"]
+    # what Blender's camera properties do not hold: the loaded file's sensor, lens and motion
+    for k in ("model", "sensor", "aperture", "motion"):
+        if k in b:
+            out[k] = b[k]
     old = b.get("distortion", {})
     dist = {k: _keep(old.get(k), getattr(p, k)) for k in DISTORTION_NAMES}
     if any(dist.values()):
@@ -85,6 +87,8 @@ def scene_dict_from_blender(scene):
                "normal": base.get("targets", {}).get("normal", "camera"), "points": points}
     if s.target_kind == "aruco":
         targets["dictionary"] = s.dictionary
+    if "material" in base.get("targets", {}):
+        targets["material"] = base["targets"]["material"]
     return _scene_dict(scene, base, cam, origin, targets)
 
 
@@ -120,7 +124,7 @@ def _scene_dict(scene, base, cam, origin, targets):
     if "description" in base:
         out["description"] = base["description"]
     out.update(camera=camera_dict(cam, base.get("camera")), targets=targets, render=render, origin=origin)
-    for k in ("approximate", "tolerances"):
+    for k in ("approximate", "tolerances", "light"):
         if k in base:
             out[k] = base[k]
     return out

@@ -13,7 +13,7 @@ import time
 import traceback
 from pathlib import Path
 
-from .. import figures, scene_file
+from .. import figures, scene_file, sensor
 from ..atomic import write_json, write_text
 from ..detect import Detections, read_image
 from ..detect.image import as_float
@@ -31,6 +31,9 @@ PLANAR_REFUSAL = (
     "only a homography (8 parameters): with the interior orientation known it gives the camera's pose by a space "
     "resection, which dltlab does not have yet; without it, the principal distance and point cannot be separated "
     "from the pose. Use two or more boards at different angles (or `dltlab dataset`, which renders one board fine)")
+MOTION_REFUSAL = (
+    "camera.motion: a camera moving through its exposure (and a rolling shutter) has no single pose for the "
+    "11-parameter DLT to recover; its images, with their exact per-row truth, are for `dltlab dataset`")
 # The messages check_steps yields, one before each stage: the add-on's progress bar counts them.
 STAGES = ("reading back Blender's camera", "rendering", "detecting targets",
           "estimating the DLT, decomposing, refining", "writing the overlay and the report")
@@ -64,6 +67,8 @@ def run_check(scene_path=None, out_dir="out", noise_free=False, progress=True, s
     sc = with_render_overrides(scene_obj, engine, samples, adaptive_threshold)
     if sc.planar:
         raise InputError(f"{sc.name}: {PLANAR_REFUSAL}")
+    if sc.motion:
+        raise InputError(f"{sc.name}: {MOTION_REFUSAL}")
     _log(progress, f"scene {sc.name}: {len(sc.points)} {sc.target_kind} targets, "
                    f"{sc.width_px}x{sc.height_px} px, {sc.engine} {report.render_text(report.render_settings(sc))}")
     _log(progress, "building the Blender scene (camera, targets, render settings)")
@@ -127,6 +132,11 @@ def check_steps(sc, bscene, cam, out_dir, noise_free=False, scene_path=None, t0=
                     t_render, path = _render_regions(sc, bscene, staging, truth_iop, truth_eop, truth_dist)
                 except StageFailed as exc:     # the composite, not Blender: a failed check
                     failed, path = exc, {"path": "regions (failed)"}
+            if sc.sensor is not None and failed is None:
+                try:
+                    _apply_sensor(sc, staging, path)
+                except StageFailed as exc:
+                    failed = exc
             yield f"{STAGES[2]} (rendered in {t_render:.2f} s)"
         marks["render"] = time.perf_counter()
         if failed is None:
@@ -245,6 +255,23 @@ def _render_regions(sc, bscene, staging, iop, eop, dist):
         render.write_png(staging / "render.png", frame)
     return t + t_coarse, {"path": "regions", "regions": plan.regions, "frame": frame, "escaped": escaped,
                           "coarse_s": t_coarse, "share": regions.share(plan, sc.width_px, sc.height_px)}
+
+
+def _apply_sensor(sc, staging, path):
+    """The scene's sensor (``sensor``, view 0) on the render, after it and in linear light:
+    render.png and the frame detection reads (``path["frame"]``) become the sensor's image
+    (an 8-bit PNG for 8 bits). Without a sensor nothing here runs, so render.png is the
+    render's own file."""
+    import cv2
+
+    from ..blender import render
+
+    with stage("render"):
+        frame = path["frame"] if "frame" in path else cv2.imread(str(staging / "render.png"), cv2.IMREAD_UNCHANGED)
+        if frame is None:
+            raise RuntimeError(f"OpenCV cannot read back {staging / 'render.png'}")
+        path["frame"] = sensor.apply(frame, sc.sensor, view=0)
+        render.write_png(staging / "render.png", path["frame"])    # cv2 writes a uint8 array as 8 bits
 
 
 def _render_path(rep, path):

@@ -396,10 +396,12 @@ def detect_targets(sc, img):
     None). Every declared target that is not used is listed with its reason."""
     model = CameraModel(sc)
     if sc.target_kind == "disc":
-        det, pred = detect_discs(img, sc.ids, model)
+        # a printed dot lies on its black ring, on a background with bright patches of its own
+        det, pred = detect_discs(img, sc.ids, model, dark_surround=sc.material == "printed")
     else:
         if sc.target_kind == "aruco":
-            det = detect_aruco(img, sc.dictionary, sc.ids, model)
+            # a printed marker's quiet zone lies on the scene's background, not on the black world
+            det = detect_aruco(img, sc.dictionary, sc.ids, model, black_surround=sc.material != "printed")
         else:
             det = detect_charuco(img, sc.boards, sc.dictionary, sc.ids, undistort=_declared_undistortion(sc))
         # the camera of what was found: it explains the corners not used, and the overlay

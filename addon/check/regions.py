@@ -42,6 +42,7 @@ FILTER_REACH_PX = 0.75   # Cycles' Blackman-Harris filter, 1.5 px wide: a sample
 BULGE_PX = 2             # what a lens-bent edge may bulge past the chord between two outline points
 MARGIN_PX = math.ceil(FILTER_REACH_PX) + BULGE_PX   # 3 px
 OUTLINE_POINTS_DISTORTED = 8   # points per marker or board edge under a lens
+BLUR_CIRCLE_POINTS = 16        # points ringing each outline point's blur circle (camera.aperture)
 # A region's render costs about as much as this many more pixels: with persistent data on
 # (``blender.render.render_regions``) a render call's fixed cost is 1.7 ms (seed-exp1) to
 # 5 ms (closerange-aruco's 120 textured markers), and a black pixel at the default sampling
@@ -58,12 +59,26 @@ def target_boxes(sc, iop, eop, dist=None) -> np.ndarray:
     """(M, 4) int [x0, y0, x1, y1) pixel boxes (x1, y1 exclusive), one per imaged target
     (per board for ChArUco), grown by MARGIN_PX and clipped to the frame; a target with a
     point behind the camera or beyond the lens's fold gets the whole frame (its image is
-    not bounded by its outline's)."""
+    not bounded by its outline's).
+
+    With an aperture (``sc.aperture``, ``dltlab.lens``) a target's image is its outline's
+    blurred by each point's blur circle: every outline point becomes BLUR_CIRCLE_POINTS
+    points whose chief rays ring its blur circle (``lens.blur_circle_points``, on a polygon
+    that holds the circle), projected through the same camera, so the box grows by the blur
+    circle's radius in pixels, lens distortion and skew included, before MARGIN_PX."""
     per_edge = 1 if dist is None else OUTLINE_POINTS_DISTORTED
     if sc.target_kind == "charuco":
         outlines = target_geometry.board_outlines(sc, per_edge)
     else:
         outlines = target_geometry.target_outlines(sc, per_edge)
+    if sc.aperture is not None:
+        from .. import lens
+
+        n, k = outlines.shape[:2]
+        A = lens.aperture_diameter(sc.aperture["f_number"], iop.cx)
+        ring = lens.blur_circle_points(outlines.reshape(-1, 3), eop, A, sc.aperture["focus_distance"],
+                                       BLUR_CIRCLE_POINTS, circumscribe=True)
+        outlines = ring.reshape(n, k * BLUR_CIRCLE_POINTS, 3)
     W, H = sc.width_px, sc.height_px
     n, k = outlines.shape[:2]
     p = project_to_pixels(outlines.reshape(-1, 3), iop, eop, W, H, sc.pitch_mm, dist)
@@ -195,6 +210,9 @@ def whole_frame_reason(sc):
     if sc.engine != "CYCLES":
         return (f"{sc.engine} renders a whole frame in about the time of one region's overhead: the region "
                 "path is for Cycles")
+    if sc.material == "printed":
+        return ("printed targets lie on a lit background plane, so no pixel of the frame is black: the region "
+                "path is for emissive targets on the black world")
     return None
 
 
@@ -213,3 +231,31 @@ def touches_edge(frame, boxes, level=ESCAPE_LEVEL) -> bool:
     c = inside[1:-1, 1:-1]
     edge = c & ~(inside[:-2, 1:-1] & inside[2:, 1:-1] & inside[1:-1, :-2] & inside[1:-1, 2:])
     return bool(edge.any() and f[edge].max() > level * top)
+
+
+MAX_SWEEP_STEP_PX = 1.0   # a moving camera's boxes are taken at poses this close in the image
+
+
+def swept_boxes(sc, iop, eop, dist, motion) -> np.ndarray:
+    """``target_boxes`` of a camera moving through its shutter (``dltlab.motion``; None: a
+    still camera): the boxes at poses across the shutter interval, close enough that no
+    target's image moves more than MAX_SWEEP_STEP_PX between two of them, so that their
+    boxes (grown by MARGIN_PX) overlap and ``plan`` renders each target's whole trail."""
+    if motion is None:
+        return target_boxes(sc, iop, eop, dist)
+    from ..core import Eop
+    from ..core.rotation import opk_from_rotation
+    from ..motion import pose_at, project_through
+
+    h = motion.shutter_s / 2
+    steps = 8
+    while True:
+        t = np.linspace(-h, h, steps + 1)
+        C, R = pose_at(motion, eop, t)
+        uv = project_through(sc.points, iop, eop, C, R, sc.width_px, sc.height_px, sc.pitch_mm, dist)
+        step = np.linalg.norm(np.diff(uv, axis=0), axis=2)
+        if steps >= 4096 or not np.nanmax(step, initial=0.0) > MAX_SWEEP_STEP_PX:
+            break
+        steps *= 2
+    eops = [Eop(*c.tolist(), *(float(a) for a in opk_from_rotation(r))) for c, r in zip(C, R)]
+    return np.concatenate([target_boxes(sc, iop, e, dist) for e in eops]).reshape(-1, 4)

@@ -11,6 +11,7 @@ observations) the detection RMS is within the scene's tolerance.
 import math
 import time
 
+from .. import sensor
 from ..core.dlt import dlt_from_orientation
 from ..core.rotation import wrap_angle
 from . import projection
@@ -74,6 +75,8 @@ def build(sc, scene_path, model, det, analysis, truth_iop, truth_eop, noise_free
                                     "focal_fraction": sc.approx_focal_fraction, "seed": sc.approx_seed},
         "origin": sc.origin.tolist(),
         "truth_dlt": dlt_from_orientation(truth_iop, truth_eop).tolist(),
+        # the sensor's noise is on the render only: the noise-free loop observes no image
+        **({"sensor": sensor.record(sc.sensor, view=0)} if sc.sensor is not None and not noise_free else {}),
         **({"failure": failure} if failure else {}),
         **{k: v for k, v in analysis.items() if k not in ANALYSIS_OBJECTS},
     }
@@ -116,6 +119,13 @@ def render_path_text(p) -> str:
             f"({p['coarse_pass']['seconds']:.2f} s; {p['coarse_pass']['escaped_pixels']} pixels bright outside)")
 
 
+def sensor_text(s) -> str:
+    """The sensor's line in report.md (``sensor.record``)."""
+    return (f"Sensor: full well {s['full_well_e']:g} e-, read noise {s['read_noise_e']:g} e-, {s['bit_depth']} bits "
+            f"({s['electrons_per_dn']:.4g} e- per DN; stored as {s['storage']}), seed {s['seed']}, the noise of "
+            f"view {s['view']}; render.png is the sensor's image.")
+
+
 def render_text(r):
     """'16 samples', or 'adaptive sampling, 4-64 samples, threshold 0.01' (Cycles only)."""
     if r.get("adaptive_threshold", 0) > 0 and r["engine"] == "CYCLES":
@@ -130,6 +140,7 @@ def markdown(rep):
              f"Camera model in Blender: {rep['camera_model']}; engine {rep['render']['engine']}, "
              f"{render_text(rep['render'])}; rendered: {render_path_text(rep.get('render_path'))}; "
              f"observations: {rep['observations']}.", "",
+             *([sensor_text(rep["sensor"]), ""] if "sensor" in rep else []),
              f"Targets: declared {rep['targets']['declared']}, detected {rep['targets']['detected']}, "
              f"used {rep['targets']['used']}; missing {rep['targets']['missing']}, duplicated "
              f"{rep['targets']['duplicated']}, ambiguous {rep['targets']['ambiguous']}.", "",

@@ -15,7 +15,8 @@ def cmd_dataset(args):
     opts = {k: getattr(args, k) for k in POSE_OPTIONS}
     summary = generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
                                args.resume, args.min_visible, progress=not args.json, scheduler=args.scheduler,
-                               vary_iop=args.vary_iop, full_frame=args.full_frame, **opts)
+                               vary_iop=args.vary_iop, full_frame=args.full_frame,
+                               jpeg_quality=args.jpeg_quality, **opts)
     if args.json:
         emit(summary)
     else:

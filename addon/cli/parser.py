@@ -129,6 +129,9 @@ def build_parser():
                          "width and height, each non-zero distortion coefficient within +-10 %% of its value")
     ds.add_argument("--full-frame", action="store_true",
                     help="render whole frames, not only the regions the targets cover (the same images, slower)")
+    ds.add_argument("--jpeg-quality", type=int, metavar="Q",
+                    help="write each view as NNNNNN.jpg at JPEG quality Q (1..100), 8-bit (a 16-bit image divided "
+                         "by 257), instead of the PNG; detections are of the decoded JPEG")
     ds.set_defaults(func=cmd_dataset, parser=ds)
     ds_sub = ds.add_subparsers(dest="dataset_cmd", parser_class=Parser, title="subcommands", metavar="verify")
     v = ds_sub.add_parser("verify", help="re-check a dataset's checksums and ground truth")

@@ -8,6 +8,9 @@ from ..scene_file import MIN_VISIBLE
 from . import intrinsics, poses
 
 MAX_ATTEMPTS = 200   # random poses redrawn at most this often before a view is refused
+# JPEG's quality scale: OpenCV writes 0 as 1 and 101 as 100 (the same bytes, measured on
+# opencv 4.11), so a value outside is refused rather than recorded as what it is not
+JPEG_QUALITY = (1, 100)
 
 
 def parse_shard(spec):
@@ -20,10 +23,11 @@ def parse_shard(spec):
     return i, n
 
 
-def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=False):
+def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=False, jpeg_quality=None):
     """(Scene, the settings dict written to dataset.json); InputError naming a bad option.
-    ``vary_iop`` is recorded only when set, so the settings of a dataset without it are
-    what they were before the option existed (``--resume`` compares them)."""
+    ``vary_iop`` and ``jpeg_quality`` (the views as JPEGs of that quality, 1..100) are
+    recorded only when set, so the settings of a dataset without them are what they were
+    before the options existed (``--resume`` compares them)."""
     if not (isinstance(views, int) and views > 0):
         raise InputError(f"--views must be a positive integer; got {views}")
     if kind not in poses.KINDS:
@@ -31,6 +35,9 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
     if min_visible < MIN_VISIBLE:
         raise InputError(f"--min-visible must be >= {MIN_VISIBLE} (the DLT needs {MIN_VISIBLE} points); "
                          f"got {min_visible}")
+    lo, hi = JPEG_QUALITY
+    if jpeg_quality is not None and not (isinstance(jpeg_quality, int) and lo <= jpeg_quality <= hi):
+        raise InputError(f"--jpeg-quality must be an integer {lo}..{hi}; got {jpeg_quality}")
     for k, v in pose_options.items():
         if v is not None and (not math.isfinite(v) or v < 0):
             raise InputError(f"--{k.replace('_', '-')} must be a finite number >= 0; got {v}")
@@ -39,6 +46,8 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
            "min_visible": min_visible, "pose_options": {k: v for k, v in pose_options.items() if v is not None}}
     if vary_iop:
         cfg["vary_iop"] = True
+    if jpeg_quality is not None:
+        cfg["jpeg_quality"] = jpeg_quality
     return sc, cfg
 
 

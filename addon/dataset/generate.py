@@ -3,7 +3,9 @@
 Layout of DIR:
   dataset.json            the generator settings (written first; a folder holding other
                           settings is refused)
-  views/NNNNNN.png        the render (16-bit grey PNG)
+  views/NNNNNN.png        the render (16-bit grey PNG; with the scene's camera.sensor its
+                          image, 8-bit for an 8-bit sensor: ``sensor``), or NNNNNN.jpg with
+                          --jpeg-quality (8-bit grey JPEG, ``worker.render_view``)
   views/NNNNNN.det.json   detections [{id, u, v}] (px, first pixel centre at 0)
   views/NNNNNN.json       ground truth (written last per view: its presence marks the view
                           complete): IOP/EOP in the seed's terms, the distortion (when the
@@ -34,21 +36,26 @@ from .config import parse_shard, plan, settings, view_intrinsics
 from .executors import dataset_task, run_dask, run_local
 from .intrinsics import to_job
 from .manifest import finish
+from .truth import image_suffix
 from .worker import JSON_FORMAT, view_path
 
 
-def complete_views(out, n):
-    return {i for i in range(n) if all(view_path(out, i, s).exists() for s in (".json", ".png", ".det.json"))}
+def complete_views(out, n, image=".png"):
+    """The views of ``out`` whose truth, image (suffix ``image``: ``truth.image_suffix``) and
+    detections are all present."""
+    return {i for i in range(n) if all(view_path(out, i, s).exists() for s in (".json", image, ".det.json"))}
 
 
 def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
              min_visible=MIN_VISIBLE, progress=True, scheduler=None, vary_iop=False, full_frame=False,
-             **pose_options):
+             jpeg_quality=None, **pose_options):
     """Render a dataset (or this shard of it). Returns a summary dict. ``vary_iop``: each
-    view its own IOP and distortion (``intrinsics``). ``full_frame``: render whole frames,
-    not the regions the targets cover (``worker``); the images are the same, so it is not
-    a setting of the dataset and a resume may change it."""
-    sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop)
+    view its own IOP and distortion (``intrinsics``). ``jpeg_quality``: the views as
+    ``NNNNNN.jpg`` of that quality (``worker.render_view``), a setting of the dataset.
+    ``full_frame``: render whole frames, not the regions the targets cover (``worker``);
+    the images are the same, so it is not a setting of the dataset and a resume may change it."""
+    sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop, jpeg_quality)
+    image = image_suffix(cfg.get("jpeg_quality"))
     si, sn = parse_shard(shard)
     if not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"--workers must be >= 1; got {workers}")
@@ -61,7 +68,7 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
             raise InputError(f"{out}: dataset.json is unreadable; not a dltlab dataset folder") from None
         if old != cfg:
             raise InputError(f"{out} holds another dataset (different scene or settings); choose an empty folder")
-        if not resume and sn == 1 and complete_views(out, views):
+        if not resume and sn == 1 and complete_views(out, views, image):
             raise InputError(f"{out} already holds views of this dataset; add --resume to finish it")
     elif out.exists() and any(out.iterdir()):
         raise InputError(f"{out} is not empty and holds no dltlab dataset; choose an empty folder")
@@ -71,7 +78,7 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
     for stale in (out / "views").iterdir():
         if is_temporary(stale):
             stale.unlink()  # left by a killed run
-    done = complete_views(out, views)
+    done = complete_views(out, views, image)
     todo = [v for v in range(views) if v % sn == si and v not in done]
     jobs = []
     redrawn = 0
@@ -84,7 +91,7 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
         run_dask(cfg, out, jobs, workers, progress, scheduler, full_frame)
     else:
         run_local(cfg, out, jobs, workers, progress, task=dataset_task(full_frame))
-    present = complete_views(out, views)
+    present = complete_views(out, views, image)
     summary = {"views": views, "rendered": len(jobs), "present": len(present), "redrawn": redrawn,
                "complete": len(present) == views, "shard": f"{si}/{sn}"}
     if summary["complete"]:

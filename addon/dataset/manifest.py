@@ -12,7 +12,7 @@ import numpy as np
 from .. import __version__
 from ..atomic import write_json
 from ..formats import bop, colmap, opencv
-from .truth import check_view
+from .truth import check_view, image_suffix
 from .worker import JSON_FORMAT, view_path
 
 
@@ -50,6 +50,54 @@ def finish(out, cfg):
     return manifest
 
 
+def _check_image(out, manifest, view, t):
+    """Problems of the image a view's truth names: it is the view's file, .jpg exactly
+    when the dataset was written with --jpeg-quality (of that quality), and the manifest
+    holds its checksum (a missing or corrupt file is the checksums' to report)."""
+    q = manifest.get("settings", {}).get("jpeg_quality")
+    want = view_path(out, view, image_suffix(q)).name
+    if t.get("image") != want or t.get("jpeg_quality") != q:
+        return [f"view {view}: the truth names the image {t.get('image')!r} (jpeg_quality {t.get('jpeg_quality')}); "
+                f"the dataset's settings make it {want!r} (jpeg_quality {q})"]
+    if f"views/{want}" not in manifest.get("files", {}):
+        return [f"view {view}: its image views/{want} has no checksum in the manifest"]
+    return []
+
+
+def _dataset_scene(out, problems):
+    """The dataset's scene (dataset.json), validated; None, with the problem noted, where it
+    cannot be read (None alone where there is none: the manifest's checksums say whether
+    it should be there)."""
+    from ..errors import InputError
+    from ..scene_file import validate
+
+    if not (Path(out) / "dataset.json").exists():
+        return None
+    try:
+        return validate(json.loads((Path(out) / "dataset.json").read_text())["scene"], "dataset.json scene")
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, InputError) as exc:
+        problems.append(f"{out}: dataset.json does not hold a readable scene ({exc})")
+        return None
+
+
+def _check_imaging(scene, view, t):
+    """Problems of a view's motion and sensor records against the dataset's own scene
+    (dataset.json): the truth is recomputed from the view's records, so they must be the
+    scene's."""
+    from .. import sensor
+    from ..motion import Motion
+    from .truth import motion_record
+
+    bad = []
+    want = {"motion": motion_record(Motion.from_block(scene.motion)) if scene.motion else None,
+            "sensor": sensor.record(scene.sensor, view) if scene.sensor else None}
+    for key, w in want.items():
+        if t.get(key) != w:
+            bad.append(f"view {view}: its {key} record {'is missing' if key not in t else 'differs from'}"
+                       f"{'' if key not in t else ' the one'} the dataset's scene gives")
+    return bad
+
+
 def verify(out):
     """Re-check a dataset: checksums, missing views, and the stored ground truth against
     the stored projections. Returns (ok, problems)."""
@@ -68,6 +116,7 @@ def verify(out):
             problems.append(f"missing: {rel}")
         elif sha256(p) != digest:
             problems.append(f"corrupt (checksum): {rel}")
+    scene = _dataset_scene(out, problems)
     for v in range(manifest["views"]):
         p = view_path(out, v, ".json")
         if not p.exists():
@@ -80,6 +129,9 @@ def verify(out):
                                 "(iop.alpha is now iop.alpha_rad); regenerate the dataset")
                 continue
             problems.extend(check_view(t))
+            problems.extend(_check_image(out, manifest, v, t))
+            if scene is not None:
+                problems.extend(_check_imaging(scene, v, t))
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
             problems.append(f"view {v}: unreadable ground truth ({exc})")
     return not problems, problems

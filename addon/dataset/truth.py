@@ -12,15 +12,27 @@ was before distortion existed):
     "opencv": {..., "dist": [k1, k2, p1, p2, k3[, k4, k5, k6]]}       cv2's distCoeffs
 The true projections are then the distorted ones (``project_to_pixels(..., dist)``); a
 target beyond the lens's fold, like one behind the camera, has u = v = null.
+
+A scene with a sensor (``camera.sensor``) adds "sensor" (``sensor.record``: its parameters,
+the noise model, how its DN are stored, the generator and the view whose noise it drew),
+and --jpeg-quality adds "jpeg_quality"; "image" is the file written, NNNNNN.png or
+NNNNNN.jpg. Without them the file is what it was before they existed.
+
+A moving camera (``camera.motion``: ``dltlab.motion``) adds "motion" (its block, the
+shutter, the row-time rule), and each target's u, v is then the image the sensor
+integrates through the rolling shutter, beside u_global, v_global (the mid-exposure
+pose's projection) and t_row (s from mid-exposure, when its row recorded it). The view's
+iop, eop, dlt and opencv blocks are the mid-exposure camera, as the exports are.
 """
 
 import numpy as np
 
-from .. import vocabulary
+from .. import sensor, vocabulary
 from ..core.distortion import NAMES as DIST_NAMES
 from ..core.distortion import as_distortion
 from ..core.dlt import dlt_from_orientation
-from ..core.frames import opencv_camera, project_to_pixels
+from ..core.frames import in_frame, opencv_camera, project_to_pixels
+from ..motion import Motion, observed
 
 PROJECTION_TOL_PX = 1e-6   # stored projections must agree with the stored camera this well
 
@@ -31,15 +43,22 @@ def distortion_values(dist) -> dict:
     return dict(zip(DIST_NAMES, (float(v) for v in vec)))
 
 
-def view_truth(sc, view, redraws, iop, eop, blender_params, dist=None):
+def image_suffix(jpeg_quality=None):
+    """The views' image suffix: ".jpg" with --jpeg-quality (``jpeg_quality`` not None), else ".png"."""
+    return ".jpg" if jpeg_quality is not None else ".png"
+
+
+def view_truth(sc, view, redraws, iop, eop, blender_params, dist=None, jpeg_quality=None):
     """The ground-truth dict of one view (``iop``, ``eop``, ``dist``: read back from
-    Blender; ``dist`` None or all zero: an undistorted camera)."""
+    Blender; ``dist`` None or all zero: an undistorted camera; ``jpeg_quality``: the view's
+    image is the JPEG ``NNNNNN.jpg`` of that quality)."""
     dist = None if dist is None or dist.is_zero else dist
     proj = project_to_pixels(sc.points, iop, eop, sc.width_px, sc.height_px, sc.pitch_mm, dist)
     K, R, t = opencv_camera(iop, eop, sc.width_px, sc.height_px, sc.pitch_mm)
     imaged = np.isfinite(proj.uv[:, 0])     # in front (and, with distortion, inside the fold)
     truth = {
-        "view": view, "image": f"{view:06d}.png", "redraws": redraws, "pixel_pitch_mm": sc.pitch_mm,
+        "view": view, "image": f"{view:06d}{image_suffix(jpeg_quality)}", "redraws": redraws,
+        "pixel_pitch_mm": sc.pitch_mm,
         "iop": vocabulary.iop_values(iop),
         "eop": vocabulary.eop_values(eop),
         "dlt": dlt_from_orientation(iop, eop).tolist(),
@@ -54,7 +73,58 @@ def view_truth(sc, view, redraws, iop, eop, blender_params, dist=None):
     if dist is not None:
         truth["distortion"] = distortion_values(dist)
         truth["opencv"]["dist"] = [float(v) for v in dist.opencv()]
+    if getattr(sc, "motion", None) is not None:      # as for the sensor: a stand-in may lack the field
+        _moving(truth, sc, iop, eop, dist, proj)
+    if getattr(sc, "sensor", None) is not None:      # a stand-in for a Scene may lack the field: no sensor
+        truth["sensor"] = sensor.record(sc.sensor, view)
+    if jpeg_quality is not None:
+        truth["jpeg_quality"] = int(jpeg_quality)
     return truth
+
+
+def motion_record(m: Motion) -> dict:
+    """A view's "motion" record (``view_truth``; ``manifest.verify`` compares it with the scene's)."""
+    return {"velocity": m.velocity.tolist(), "angular_velocity_deg_s": np.degrees(m.angular_velocity_rad_s).tolist(),
+            "exposure_s": m.exposure_s, "readout_s": m.readout_s, "shutter_s": m.shutter_s,
+            "rolling_shutter_duration": m.rolling_shutter_duration,
+            "row_time": "t_row(j) = ((j + 1) / height - 1/2) readout_s, row j from the top, s from mid-exposure",
+            "pose": "eop, opencv and dlt are the mid-exposure pose (t = 0)"}
+
+
+def _moving(truth, sc, iop, eop, dist, proj):
+    """A moving camera's truth (``dltlab.motion``): each target's u, v is the image the
+    sensor integrates through the rolling shutter, u_global, v_global the mid-exposure
+    pose's projection, t_row the time (s from mid-exposure) its row recorded it; visible
+    is judged on u, v."""
+    m = Motion.from_block(sc.motion)
+    uv, _, t_row = observed(sc.points, iop, eop, m, sc.width_px, sc.height_px, sc.pitch_mm, dist)
+    inside = in_frame(uv, sc.width_px, sc.height_px)
+    for k, g in enumerate(truth["targets"]):
+        seen = bool(np.isfinite(uv[k, 0]))
+        g["u_global"], g["v_global"] = g["u"], g["v"]
+        g["u"], g["v"] = (float(uv[k, 0]), float(uv[k, 1])) if seen else (None, None)
+        g["t_row"] = float(t_row[k]) if seen else None
+        g["visible"] = bool(seen and inside[k] and proj.in_front[k])
+    truth["motion"] = motion_record(m)
+
+
+def _check_motion(t, iop, eop, dist, X):
+    """Problems of a moving camera's stored truth: u, v and t_row recomputed from its motion."""
+    m = Motion.from_block(t["motion"])
+    oc = t["opencv"]
+    uv, _, t_row = observed(X, iop, eop, m, oc["width"], oc["height"], t["pixel_pitch_mm"], dist)
+    stored = np.array([[np.nan if g["u"] is None else g["u"], np.nan if g["v"] is None else g["v"],
+                        np.nan if g.get("t_row") is None else g["t_row"]] for g in t["targets"]])
+    ok = np.isfinite(uv[:, 0])
+    if not np.array_equal(ok, np.isfinite(stored[:, 0])):
+        return [f"view {t['view']}: stored rolling-shutter visibility disagrees with the camera's motion"]
+    if ok.any():
+        d = np.abs(uv[ok] - stored[ok, :2]).max()
+        dt = np.abs(t_row[ok] - stored[ok, 2]).max()
+        if not (d <= PROJECTION_TOL_PX and dt <= 1e-9):
+            return [f"view {t['view']}: stored rolling-shutter truth disagrees with the camera's motion by "
+                    f"{d:.3g} px ({dt:.3g} s)"]
+    return []
 
 
 def opencv_project(X, K, R, t, dist_vec=None):
@@ -92,7 +162,9 @@ def check_view(t):
     dist = as_distortion(t["distortion"]) if "distortion" in t else None
     oc = t["opencv"]
     X = np.array([[g["X"], g["Y"], g["Z"]] for g in t["targets"]])
-    stored = np.array([[np.nan if g["u"] is None else g["u"], np.nan if g["v"] is None else g["v"]]
+    # a moving camera's projections through its mid-exposure pose are u_global, v_global
+    u, v = ("u_global", "v_global") if "motion" in t else ("u", "v")
+    stored = np.array([[np.nan if g[u] is None else g[u], np.nan if g[v] is None else g[v]]
                        for g in t["targets"]])
     proj = project_to_pixels(X, iop, eop, oc["width"], oc["height"], t["pixel_pitch_mm"], dist)
     uv_cv = opencv_project(X, oc["K"], oc["R"], oc["t"], oc.get("dist"))
@@ -108,4 +180,6 @@ def check_view(t):
         if not (d1 <= PROJECTION_TOL_PX and d2 <= PROJECTION_TOL_PX):
             bad.append(f"view {t['view']}: stored projections disagree with the ground truth "
                        f"by {max(d1, d2):.3g} px")
+    if "motion" in t and not bad:
+        bad += _check_motion(t, iop, eop, dist, X)
     return bad

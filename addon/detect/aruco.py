@@ -41,6 +41,10 @@ zone and one cell of background) is masked out, placed from its edge-fitted corn
 since inside the window it biases the centre by tenths of a pixel. Either way a marker
 whose fitted edges are bent (their step positions off their lines by EDGE_BENT_FACTOR
 times the frame's median marker) is excluded.
+
+Printed markers (``black_surround`` False: matte prints on a lit, textured background) are
+aligned within their quiet zone alone, and one whose quiet zone is unevenly lit lies partly
+in a shadow and is excluded with that reason (``_Measure._align_printed``).
 """
 
 from dataclasses import dataclass
@@ -110,6 +114,12 @@ BLUR_CELLS = 0.2                 # ... and a neighbour's square this far (in cel
 # a marker not found whose predicted image spans less of the full scale than this (5th to 95th
 # percentile; an emissive marker spans all of it) is below the frame's contrast
 MIN_CONTRAST = 0.15
+# a printed marker (``black_surround`` False) whose quiet zone has pixels darker than this share
+# of its bright ones (5th against 95th percentile) lies partly in a shadow: one light leaves a
+# matte white uniform, and the alignment models one gain and offset over its window (a shadow
+# across an eighth of a marker moved it by 0.37 px, tests/blender/test_printed.py)
+SHADOW_RATIO = 0.5
+SHADOW_EDGE_MARGIN_PX = 1.0   # the quiet zone's pixels tested keep clear of its edges by the pixel filter's reach
 
 
 def grown(corners, cells, extra_cells):
@@ -239,6 +249,13 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells, mask=None):
     only the outer four) to the image: cv2.findTransformECC with a homography, started
     from ``corners`` (4, 2); image pixels where ``mask`` is 0 are left out. Returns (2,) px
     or None if it does not converge nearby."""
+    got = marker_alignment_ecc(img, dictionary, marker_id, corners, cells, mask)
+    return None if got is None else got[0]
+
+
+def marker_alignment_ecc(img, dictionary, marker_id, corners, cells, mask=None):
+    """``marker_centre_ecc``'s alignment: (its centre (2,), the black square's corners
+    (4, 2) under the aligned homography), or None."""
     k = TEMPLATE_CELL_PX
     pattern = cv2.aruco.generateImageMarker(dictionary, int(marker_id), cells * k, borderBits=1)
     T = np.pad(pattern, k, constant_values=255).astype(np.float32) / 255.0
@@ -257,7 +274,7 @@ def marker_centre_ecc(img, dictionary, marker_id, corners, cells, mask=None):
     if not np.all(np.isfinite(centre)) or np.linalg.norm(centre - corners.mean(axis=0)) > ECC_MAX_SHIFT * \
             np.linalg.norm(corners[0] - corners[2]):
         return None
-    return centre
+    return centre, np.array([apply(H, x, y) for x, y in src])
 
 
 def centre_from_diagonals(c):
@@ -534,6 +551,22 @@ def occlusion_plans(pred, ids_expected, cells, shape) -> dict:
     return plans
 
 
+def within_quiet_zone(mask, corners, cells):
+    """``mask`` (None, or a function of the crop box giving its mask) limited to the
+    marker's quiet zone, less MASK_MARGIN_PX on each side, about its black square's
+    ``corners``: where what lies beyond the quiet zone is unknown (a printed marker's
+    background), the template's outer ring of black would be aligned to it, and a textured
+    background biased the centre by several hundredths of a pixel (tests/blender/test_printed.py)."""
+    cell_px = float(np.mean(np.linalg.norm(corners - np.roll(corners, 1, axis=0), axis=1))) / cells
+    zone = grown(corners, cells, max(0.0, 2 * QUIET_CELLS - 2 * MASK_MARGIN_PX / cell_px))
+
+    def limited(box):
+        x0, y0, x1, y1 = box
+        inside = 255 - polygon_mask((y1 - y0, x1 - x0), [zone], (x0, y0))
+        return inside if mask is None else np.minimum(inside, mask(box))
+    return limited
+
+
 def polygon_mask(shape, zones, offset=(0, 0), keep=None):
     """A mask (uint8, 255 valid) of ``shape`` with the polygons ``zones`` (image px) off and
     then ``keep`` on again; its pixel (0, 0) is the image's pixel ``offset`` (x, y). The
@@ -551,7 +584,7 @@ def polygon_mask(shape, zones, offset=(0, 0), keep=None):
     return mask
 
 
-def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
+def detect_aruco(img, dictionary, ids_expected, model: Model | None = None, black_surround=True):
     """ArUco markers of ``dictionary`` with the expected ids: the target point is the
     image of each marker's centre (module docstring). Returns Detections; every expected
     marker that is not used is excluded, missing or duplicated with its reason.
@@ -564,7 +597,12 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
     every expected marker, found or not, and the alignment windows are masked by them;
     the decisions are made again with the camera refitted to the aligned centres. Without
     a model, the second pass searches tiles over the whole frame and the neighbours are
-    judged from the detected corners alone."""
+    judged from the detected corners alone.
+
+    ``black_surround``: what lies beyond each quiet zone is black (emissive markers on the
+    black world), so the alignment matches the template's ring of black there too; False
+    (printed markers on a background of their own): it is unknown, and the alignment
+    window is the marker and its quiet zone alone (``within_quiet_zone``)."""
     if not hasattr(cv2.aruco, dictionary):
         raise InputError(f"unknown ArUco dictionary {dictionary!r}")
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
@@ -617,7 +655,7 @@ def detect_aruco(img, dictionary, ids_expected, model: Model | None = None):
         chosen[i] = max(cands, key=lambda c: cv2.contourArea(c.astype(np.float32)))
     det.duplicated = sorted(dups)
     cells = d.markerSize + 2
-    measure = _Measure(img, d, cells, chosen)
+    measure = _Measure(img, d, cells, chosen, black_surround)
     plans = occlusion_plans(pred, ids_expected, cells, img.shape) if _footprints_usable(pred) else None
     uv, why = measure.run(plans)
     final = _refit(model, ids_expected, uv)
@@ -678,8 +716,9 @@ class _Measure:
     """The found markers' centres: edge-fitted corners, the straightness test and the
     masked pattern alignment, each alignment done once per marker and plan."""
 
-    def __init__(self, img, d, cells, chosen):
+    def __init__(self, img, d, cells, chosen, black_surround=True):
         self.img, self.d, self.cells, self.chosen = img, d, cells, chosen
+        self.black_surround = black_surround
         self.edges = {i: refine_marker_corners(img, raw, cells) for i, raw in chosen.items()}
         self.quads = {i: raw if self.edges[i] is None else self.edges[i] for i, raw in chosen.items()}
         self.cache, self.straightness = {}, {}
@@ -746,6 +785,47 @@ class _Measure:
                     f"{median:.3f}): a neighbour or something in front reaches them")
                 for i, b in bent.items() if b > limit}
 
+    def _align_printed(self, i, start, mask):
+        """A printed marker's alignment within its quiet zone (``within_quiet_zone``), about
+        ``start``, or again about the square it aligned to where ``start`` is OpenCV's
+        rough corners (its edges not fitted); then (centre, "ecc"), or (None, why) where a
+        shadow falls across it (``_shadowed``, on the aligned square); None where it did not
+        converge, or (None, why) where it did not and ``start`` lies in a shadow."""
+        got = marker_alignment_ecc(self.img, self.d, i, start, self.cells, within_quiet_zone(mask, start, self.cells))
+        if got is not None and self.edges[i] is None:
+            got = marker_alignment_ecc(self.img, self.d, i, got[1], self.cells,
+                                       within_quiet_zone(mask, got[1], self.cells))
+        shadow = self._shadowed(start if got is None else got[1], mask)
+        if shadow:
+            return None, shadow
+        return None if got is None else (got[0], "ecc")
+
+    def _shadowed(self, q, mask):
+        """Why the printed marker of black square ``q`` lies partly in a shadow, or None:
+        its quiet zone's middle (SHADOW_EDGE_MARGIN_PX clear of its edges' blur), where ``mask``
+        (the alignment's, neighbours masked out) leaves it, is not uniformly lit (SHADOW_RATIO)."""
+        cell_px = float(np.mean(np.linalg.norm(q - np.roll(q, 1, axis=0), axis=1))) / self.cells
+        m = 2 * SHADOW_EDGE_MARGIN_PX / cell_px
+        if m >= QUIET_CELLS:
+            return None                          # a quiet zone too narrow to tell
+        outer, inner = grown(q, self.cells, 2 * QUIET_CELLS - m), grown(q, self.cells, m)
+        H, W = self.img.shape
+        x0, y0 = np.maximum(np.floor(outer.min(axis=0)).astype(int), 0)
+        x1, y1 = np.minimum(np.ceil(outer.max(axis=0)).astype(int) + 1, [W, H])
+        if x1 - x0 < 2 or y1 - y0 < 2:
+            return None
+        ring = polygon_mask((y1 - y0, x1 - x0), [outer], (x0, y0), inner) == 0
+        if mask is not None:
+            ring &= mask((x0, y0, x1, y1)) > 0
+        vals = self.img[y0:y1, x0:x1][ring]
+        if vals.size < 4:
+            return None
+        lo, hi = np.percentile(vals, [5, 95])
+        if lo < SHADOW_RATIO * hi:
+            return (f"a shadow falls across it: its quiet zone's darker pixels are {lo / hi:.2f} of its brighter "
+                    f"ones (5th and 95th percentile), under {SHADOW_RATIO:g}")
+        return None
+
     def _align(self, i, zones, keep, grown_already):
         start = self.quads[i]
         mask = None
@@ -755,9 +835,14 @@ class _Measure:
                 if grown_already:
                     return polygon_mask((y1 - y0, x1 - x0), zones, (x0, y0), keep)
                 return neighbour_mask((y1 - y0, x1 - x0), zones, (x0, y0))
-        centre = marker_centre_ecc(self.img, self.d, i, start, self.cells, mask)
-        if centre is not None:
-            return centre, "ecc"
+        if not self.black_surround:
+            got = self._align_printed(i, start, mask)
+            if got is not None:
+                return got
+        else:
+            centre = marker_centre_ecc(self.img, self.d, i, start, self.cells, mask)
+            if centre is not None:
+                return centre, "ecc"
         if self.edges[i] is None:
             # OpenCV's corners alone (a nested contour, at times) are off by tenths of a pixel
             return None, "its edges could not be fitted and its pattern alignment did not converge"

@@ -1,7 +1,8 @@
 """BOP's camera file written for a dataset: ``bop/scene_camera.json`` (pure: no bpy).
 
 The camera file of the BOP format (thodan/bop_toolkit, docs/bop_datasets_format.md,
-"Camera parameters"): per image id ("0", "1", ... = the view, its image views/NNNNNN.png)
+"Camera parameters"): per image id ("0", "1", ... = the view, its image views/NNNNNN.png,
+or NNNNNN.jpg with --jpeg-quality: the truth's "image")
 cam_K (3x3, row-wise, px), depth_scale (1.0: there are no depth images), cam_R_w2c
 (3x3, row-wise) and cam_t_w2c (3) with s [u, v, 1]' = K (R_w2c X + t_w2c), OpenCV's
 camera frame and pixel grid (the first pixel's centre at (0, 0)). Units: BOP's

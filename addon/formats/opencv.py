@@ -228,8 +228,11 @@ def write_opencv_yaml(view, path):
     """A dataset view's ``opencv/<view>.yml``: camera_matrix, distortion_coefficients (the
     view's k1 k2 p1 p2 k3[ k4 k5 k6], zeros without distortion), image_width,
     image_height, R and t (x_cam = R X + t, OpenCV's frame) of a ground-truth dict
-    (``dataset.truth.view_truth``)."""
+    (``dataset.truth.view_truth``), and "image", the view's image file, where it is not
+    the view's NNNNNN.png (a JPEG: --jpeg-quality), so a PNG dataset's files are what they
+    were before JPEG views existed."""
     oc = view["opencv"]
+    named = () if view["image"] == f"{view['view']:06d}.png" else (("image", view["image"]),)
     write_opencv_file(path, oc["K"], oc["width"], oc["height"], as_distortion(oc.get("dist")),
                       extra=(("R", np.array(oc["R"], float)), ("t", np.array(oc["t"], float).reshape(3, 1)),
-                             ("pixel_centre_convention", "first pixel centre at (0, 0)")))
+                             ("pixel_centre_convention", "first pixel centre at (0, 0)"), *named))

@@ -37,6 +37,8 @@ class DLTLAB_OT_check(bpy.types.Operator):
     def _start(self, context):
         scene = context.scene
         sc = scene_io.current_scene(scene)
+        if sc.motion:
+            raise InputError(f"{sc.name}: {loop.MOTION_REFUSAL}")
         out = output_folder(scene)
         scene.dltlab.report_dir = str(out)
         self._steps = loop.check_steps(sc, scene, scene.camera, out)

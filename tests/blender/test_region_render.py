@@ -1,7 +1,7 @@
 """The region path (``dltlab.check.regions``, ``blender.render.render_regions``): the
 composite of the rendered regions is the whole-frame render byte for byte, on a disc
-field, an occluded ArUco field with adaptive sampling, and a distorted (OSL) camera; and
-the coarse pass finds an emitter no target declares."""
+field, an occluded ArUco field with adaptive sampling, and a distorted (OSL) camera, also
+behind a thin lens (camera.aperture); and the coarse pass finds an emitter no target declares."""
 
 import json
 from pathlib import Path
@@ -39,9 +39,20 @@ def _distorted():
     return d
 
 
+def _defocused():
+    """The distorted OSL camera behind a thin lens (camera.aperture): f/0.25 focused at 5 m
+    blurs the discs 49-61 m deep into circles 9.9-10.6 px across, which the boxes must hold
+    (unlike the 3 px margin alone: without the blur the composite differs)."""
+    d = _distorted()
+    d["camera"]["aperture"] = {"f_number": 0.25, "focus_distance": 5.0}
+    return d
+
+
 @pytest.mark.parametrize("make,overhead", [(_discs, regions.OVERHEAD_PX), (_aruco, regions.OVERHEAD_PX),
-                                           (_aruco, 0), (_distorted, regions.OVERHEAD_PX)],
-                         ids=["discs", "aruco-adaptive", "aruco-adaptive-unmerged", "distorted-osl"])
+                                           (_aruco, 0), (_distorted, regions.OVERHEAD_PX),
+                                           (_defocused, regions.OVERHEAD_PX)],
+                         ids=["discs", "aruco-adaptive", "aruco-adaptive-unmerged", "distorted-osl",
+                              "defocused-osl"])
 def test_the_regions_composite_is_the_whole_frame_byte_for_byte(make, overhead, tmp_path):
     """With no merging (overhead 0) the occluded markers' groups are rendered apart, in
     regions that overlap and whose borders cross other groups' markers: the composite

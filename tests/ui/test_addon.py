@@ -204,3 +204,26 @@ def test_a_check_whose_stage_fails_is_reported_as_an_error(scene, tmp_path, monk
     rep = json.loads(s.report_json)
     assert rep["pass"] is False and rep["failure"]["stage"] == "refinement"
     assert (tmp_path / "report" / "failure.txt").exists() and bpy.ops.dltlab.show_overlay.poll()
+
+
+def test_a_saved_scene_keeps_the_camera_and_target_imaging_keys(scene, tmp_path):
+    """The sensor, aperture, motion and material of a loaded scene, and its light, are not
+    in Blender's camera properties: Save and the Check keep the file's, so the add-on's
+    check renders what the file says (and refuses the moving camera, as the command does)."""
+    from dltlab.blender import scene_io
+
+    d = json.loads(SMALL.read_text())
+    d["camera"]["sensor"] = {"full_well_e": 8000, "read_noise_e": 4, "bit_depth": 12}
+    d["camera"]["aperture"] = {"f_number": 4.0, "focus_distance": 50.0}
+    d["camera"]["motion"] = {"velocity": [1.0, 0.0, 0.0], "exposure_s": 0.002, "readout_s": 0.01}
+    d["targets"]["material"] = "printed"
+    d["light"] = {"kind": "area", "seed": 2}
+    path = tmp_path / "imaging.json"
+    path.write_text(json.dumps(d))
+    assert bpy.ops.dltlab.load_scene(filepath=str(path)) == {"FINISHED"}
+    back = scene_io.scene_dict_from_blender(scene)
+    for k in ("sensor", "aperture", "motion"):
+        assert back["camera"][k] == d["camera"][k]
+    assert back["targets"]["material"] == "printed" and back["light"] == d["light"]
+    with pytest.raises(RuntimeError, match="camera.motion"):
+        bpy.ops.dltlab.check()

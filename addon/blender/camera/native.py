@@ -12,6 +12,14 @@ xp = -shift_x viewfac p, yp = -shift_y viewfac p / ycor. ``place`` writes
 sensor_fit HORIZONTAL, sensor_width = W p, lens = cx, pixel aspect cy/cx; ``read_iop``
 inverts the general form, for any sensor_fit. This camera has no skew: the caller
 (``camera.place``) sends alpha != 0 to the OSL camera.
+
+Depth of field (``camera.aperture``, ``dltlab.lens``): Cycles' thin lens, a round aperture
+(``aperture_blades`` 0, ``aperture_ratio`` 1) of radius ``lens * 1e-3 / (2 aperture_fstop)``
+Blender units (intern/cycles/blender/camera.cpp, ``blender_camera_from_object``) at the
+perspective centre, focused on the plane ``focus_distance`` along the optical axis
+(intern/cycles/kernel/camera/camera.h, ``camera_sample_perspective``). ``camera.place``
+sets Blender's depth of field (``camera.set_dof``, for the OSL camera too); here is only
+the diameter this camera's aperture gets (``aperture_diameter``).
 """
 
 import math
@@ -50,6 +58,15 @@ def place(cam_obj, scene, iop: Iop, width_px, height_px, pitch_mm):
     ycor = r.pixel_aspect_y / r.pixel_aspect_x
     cam.shift_x = -iop.xp / (width_px * pitch_mm)
     cam.shift_y = -iop.yp * ycor / (width_px * pitch_mm)
+
+
+def aperture_diameter(cam_obj) -> float:
+    """The diameter Cycles gives the perspective camera's aperture, Blender (= ground) units:
+    twice ``lens * 1e-3 / (2 fstop)``, the f-stop floored at 1e-5 as Cycles does."""
+    from ...lens import aperture_diameter as thin_lens_diameter
+
+    cam = cam_obj.data
+    return thin_lens_diameter(max(cam.dof.aperture_fstop, 1e-5), cam.lens)
 
 
 def read_iop(cam_obj, scene, pitch_mm) -> Iop:

@@ -23,6 +23,22 @@ the raster position itself is float32 too). The image inside the frame is unfold
 right one. With every coefficient 0 the iteration is skipped: the skew camera's rays are
 the same as without distortion support.
 
+With an aperture (``camera.aperture``, ``dltlab.lens``) the camera gets SHADER_THIN_LENS:
+the same shader, whose ray starts at a point of the lens and aims where the pixel's chief
+ray (the ray above, distortion and skew included) meets the plane in focus, camera z =
+``cam:focal_distance``, as Cycles' perspective camera does (intern/cycles/kernel/camera/
+camera.h, ``camera_sample_perspective``); so the chief ray's projection stays the truth. The
+lens point is ``cam:aperture_position`` (Blender manual, render/cycles/osl/camera.rst:
+"a random position on the aperture, taking into account its size, shape and aspect ratio"
+of the depth-of-field settings): Cycles' own aperture sample times ``cam:aperture_size``
+(intern/cycles/kernel/osl/services.cpp, ``get_camera_attribute``), which for a custom
+camera is 1 / (2 fstop), with no lens in it (intern/cycles/blender/camera.cpp,
+``blender_camera_from_object``; the perspective camera's is lens * 1e-3 / (2 fstop)). The
+shader multiplies it by its parameter ``lens_ground``, cx in ground units (cx_mm / 1000,
+``lens.MM_PER_GROUND_UNIT``), giving both cameras the same aperture. Without Blender's
+depth of field (focal distance 0) it renders a pinhole. A scene without an aperture keeps
+SHADER, unchanged.
+
 The shader is compiled by the Cycles add-on's ``osl.update_custom_camera_shader``, which
 imports the module ``oslquery`` from the bpy wheel's bundled site-packages; neither it nor
 the Cycles add-on is on sys.path in a plain Python session, so ``_cycles_osl`` puts them
@@ -40,8 +56,10 @@ from ...core.distortion import NAMES as DIST_NAMES
 from ...core.distortion import Distortion
 from ...core.frames import pixel_calibration_matrix
 from ...errors import InputError, SetupError
+from ...lens import MM_PER_GROUND_UNIT
 
 TEXT_NAME = "dltlab_camera.osl"
+TEXT_NAME_THIN_LENS = "dltlab_camera_thin_lens.osl"   # its own text: two cameras may differ
 PARAMS = ("fx", "fy", "skew", "u0", "v0", "width", "height")
 NEWTON_ITERATIONS = 20
 SHADER = """\
@@ -92,6 +110,38 @@ shader dltlab_camera(
 }
 """.replace("NEWTON_ITERATIONS", str(NEWTON_ITERATIONS))
 
+# The thin lens (``camera.aperture``): SHADER with the ray through a lens point instead of
+# the centre. A scene without an aperture keeps SHADER itself, text and bytecode, so its
+# render cannot change.
+_PINHOLE_RAY = """\
+    position = point(0.0, 0.0, 0.0);
+    direction = normalize(vector(x, -y, 1.0));
+"""
+_THIN_LENS_RAY = """\
+    // the thin lens (dltlab.lens): Cycles' aperture sample, a point of the disc of radius
+    // 1/(2N) in units of the lens for a custom camera, times the lens in ground units; the
+    // ray from it to where the chief ray meets the plane in focus (camera z = focus)
+    point lens_uv = point(0.0, 0.0, 0.0);
+    float focus = 0.0;
+    getattribute("cam:aperture_position", lens_uv);
+    getattribute("cam:focal_distance", focus);
+    vector chief = vector(x, -y, 1.0);
+    if (focus > 0.0) {
+        position = point(lens_uv[0] * lens_ground, lens_uv[1] * lens_ground, 0.0);
+        direction = normalize(chief * focus - position);
+    } else {
+        position = point(0.0, 0.0, 0.0);
+        direction = normalize(chief);
+    }
+"""
+assert SHADER.count(_PINHOLE_RAY) == 1
+SHADER_THIN_LENS = SHADER.replace("(k1 k2 p1 p2 k3 k4 k5 k6, normalised frame) as a Cycles custom camera.",
+                                  "(k1 k2 p1 p2 k3 k4 k5 k6, normalised frame) as a Cycles custom camera,\n"
+                                  "// behind a thin lens (Blender's depth of field).") \
+    .replace("    float k4 = 0.0, float k5 = 0.0, float k6 = 0.0,\n",
+             "    float k4 = 0.0, float k5 = 0.0, float k6 = 0.0, float lens_ground = 0.0,\n") \
+    .replace(_PINHOLE_RAY, _THIN_LENS_RAY)
+
 
 def _cycles_osl():
     local = bpy.utils.resource_path("LOCAL")  # .../bpy/5.0 in the bpy wheel
@@ -109,15 +159,18 @@ def _cycles_osl():
     return osl
 
 
-def place(cam_obj, scene, iop: Iop, width_px, height_px, pitch_mm, dist: Distortion | None = None):
+def place(cam_obj, scene, iop: Iop, width_px, height_px, pitch_mm, dist: Distortion | None = None,
+          thin_lens: bool = False):
     """Make ``cam_obj`` our custom OSL camera for the IOP (K with skew and cx != cy) and
-    the lens distortion ``dist`` (None: none)."""
+    the lens distortion ``dist`` (None: none); ``thin_lens``: behind Blender's depth of
+    field (SHADER_THIN_LENS; ``camera.set_dof`` sets it)."""
     osl = _cycles_osl()          # first: assigning the shader below runs Cycles' callback
     cam = cam_obj.data
     cam.type = "CUSTOM"
     cam.custom_mode = "INTERNAL"
-    text = bpy.data.texts.get(TEXT_NAME) or bpy.data.texts.new(TEXT_NAME)
-    text.from_string(SHADER)
+    name, source = (TEXT_NAME_THIN_LENS, SHADER_THIN_LENS) if thin_lens else (TEXT_NAME, SHADER)
+    text = bpy.data.texts.get(name) or bpy.data.texts.new(name)
+    text.from_string(source)
     cam.custom_shader = text
     messages = []
     osl.update_custom_camera_shader(cam, lambda kind, msg: messages.append((kind, msg)))
@@ -128,6 +181,8 @@ def place(cam_obj, scene, iop: Iop, width_px, height_px, pitch_mm, dist: Distort
     values = {"fx": K[0, 0], "fy": K[1, 1], "skew": K[0, 1], "u0": K[0, 2], "v0": K[1, 2],
               "width": float(width_px), "height": float(height_px),
               **dict(zip(DIST_NAMES, (dist or Distortion()).as_array().tolist()))}
+    if thin_lens:
+        values["lens_ground"] = iop.cx / MM_PER_GROUND_UNIT
     props = cam.cycles_custom
     for name, v in values.items():
         props[name] = float(v)  # ID properties made by the Cycles add-on from the shader
@@ -144,7 +199,28 @@ def place(cam_obj, scene, iop: Iop, width_px, height_px, pitch_mm, dist: Distort
 def shader_params(cam_obj) -> dict:
     """The shader's camera parameters as Blender stores them (float64 ID properties; the
     shader computes with their float32 rounding)."""
-    return {k: float(cam_obj.data.cycles_custom[k]) for k in ("fx", "fy", "skew", "u0", "v0") + DIST_NAMES}
+    names = ("fx", "fy", "skew", "u0", "v0") + DIST_NAMES + (("lens_ground",) if has_thin_lens(cam_obj) else ())
+    return {k: float(cam_obj.data.cycles_custom[k]) for k in names}
+
+
+def has_thin_lens(cam_obj) -> bool:
+    """Whether the camera's shader is SHADER_THIN_LENS (it renders Blender's depth of field)."""
+    shader = cam_obj.data.custom_shader
+    return shader is not None and shader.as_string() == SHADER_THIN_LENS
+
+
+def aperture_diameter(cam_obj) -> float | None:
+    """The diameter of our custom camera's aperture, ground units: twice Cycles'
+    1 / (2 fstop) (f-stop floored at 1e-5, as Cycles does) times ``lens_ground``; None for
+    SHADER, which has no lens."""
+    _check_ours(cam_obj)
+    if not has_thin_lens(cam_obj):
+        return None
+    from ...lens import aperture_diameter as thin_lens_diameter
+
+    cam = cam_obj.data
+    lens_mm = float(cam.cycles_custom["lens_ground"]) * MM_PER_GROUND_UNIT
+    return thin_lens_diameter(max(cam.dof.aperture_fstop, 1e-5), lens_mm)
 
 
 def read_distortion(cam_obj) -> Distortion | None:
@@ -158,7 +234,8 @@ def read_distortion(cam_obj) -> Distortion | None:
 
 def _check_ours(cam_obj):
     cam = cam_obj.data
-    if cam.custom_mode != "INTERNAL" or cam.custom_shader is None or cam.custom_shader.as_string() != SHADER:
+    if cam.custom_mode != "INTERNAL" or cam.custom_shader is None or \
+            cam.custom_shader.as_string() not in (SHADER, SHADER_THIN_LENS):
         raise InputError(f"camera {cam_obj.name!r} uses a custom shader that is not dltlab's camera")
 
 

@@ -21,7 +21,7 @@ with s the shutter sample (uniform: Blender's default flat shutter curve), d the
 rolling_shutter_duration and y the pixel row counted from the bottom (y = H - 1 - j), so
 r = (j + 1) / H. With the shutter interval S = exposure_s + readout_s (Blender's
 motion_blur_shutter, in frames of 1 s: ``blender.camera.motion``) and d = exposure_s / S,
-a row sees exactly the window above. ``tests/blender/test_motion.py`` checks which way the
+a row sees exactly the window above. ``tests/blender/test_camera_motion.py`` checks which way the
 rows run on a render.
 
 Cycles' pose between. Blender hands Cycles the camera's pose at three times, the shutter's

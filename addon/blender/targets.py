@@ -54,26 +54,35 @@ def clear(scene):
             bpy.data.meshes.remove(data)
 
 
-def _emission_material(name, image=None):
+def _material(name, shader, colour, image=None, interpolation="Closest", **inputs):
+    """A material of one shader node (``shader``: "ShaderNodeEmission" or
+    "ShaderNodeBsdfDiffuse") with the node inputs ``inputs``, coloured the grey ``colour``
+    or the image ``image`` (read with ``interpolation``, extended at its edges)."""
     mat = bpy.data.materials.new(name)
     if mat.node_tree is None:  # Blender 5 materials come with a node tree; use_nodes is deprecated
         mat.use_nodes = True
     nt = mat.node_tree
     nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")
-    em = nt.nodes.new("ShaderNodeEmission")
-    em.inputs["Strength"].default_value = 1.0
+    node = nt.nodes.new(shader)
+    for k, v in inputs.items():
+        node.inputs[k].default_value = v
     if image is None:
-        em.inputs["Color"].default_value = (1, 1, 1, 1)
-        mat.diffuse_color = (1, 1, 1, 1)  # Workbench shows this
+        node.inputs["Color"].default_value = (colour, colour, colour, 1)
+        mat.diffuse_color = (colour, colour, colour, 1)  # Workbench shows this
     else:
         tex = nt.nodes.new("ShaderNodeTexImage")
         tex.image = image
-        tex.interpolation = "Closest"
+        tex.interpolation = interpolation
         tex.extension = "EXTEND"
-        nt.links.new(tex.outputs["Color"], em.inputs["Color"])
-    nt.links.new(em.outputs["Emission"], out.inputs["Surface"])
+        nt.links.new(tex.outputs["Color"], node.inputs["Color"])
+    nt.links.new(node.outputs[0], out.inputs["Surface"])
     return mat
+
+
+def _emission_material(name, image=None):
+    """Pure emission of strength 1: white, or the marker's texture as is."""
+    return _material(name, "ShaderNodeEmission", 1.0, image, Strength=1.0)
 
 
 def print_albedo(arr):
@@ -84,25 +93,7 @@ def print_albedo(arr):
 def _diffuse_material(name, albedo=None, image=None, interpolation="Closest"):
     """A matte print: Cycles' Diffuse BSDF at roughness 0 (Lambertian), its colour the
     grey ``albedo`` or the albedo image ``image`` (``print_albedo``)."""
-    mat = bpy.data.materials.new(name)
-    if mat.node_tree is None:
-        mat.use_nodes = True
-    nt = mat.node_tree
-    nt.nodes.clear()
-    out = nt.nodes.new("ShaderNodeOutputMaterial")
-    bsdf = nt.nodes.new("ShaderNodeBsdfDiffuse")
-    bsdf.inputs["Roughness"].default_value = 0.0
-    if image is None:
-        bsdf.inputs["Color"].default_value = (albedo, albedo, albedo, 1)
-        mat.diffuse_color = (albedo, albedo, albedo, 1)
-    else:
-        tex = nt.nodes.new("ShaderNodeTexImage")
-        tex.image = image
-        tex.interpolation = interpolation
-        tex.extension = "EXTEND"
-        nt.links.new(tex.outputs["Color"], bsdf.inputs["Color"])
-    nt.links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
-    return mat
+    return _material(name, "ShaderNodeBsdfDiffuse", albedo, image, interpolation, Roughness=0.0)
 
 
 def _printed_disc_mesh(segments=DISC_SEGMENTS):

@@ -43,15 +43,22 @@ def _collection(scene):
     return col
 
 
-def clear(scene):
-    col = bpy.data.collections.get(COLLECTION)
+def _remove_objects(name):
+    """Remove the objects of collection ``name`` and the meshes or lights only they used;
+    returns the collection (None where there is none)."""
+    col = bpy.data.collections.get(name)
     if col is None:
-        return
+        return None
     for obj in list(col.objects):
         data = obj.data
         bpy.data.objects.remove(obj, do_unlink=True)
         if data is not None and data.users == 0:
-            bpy.data.meshes.remove(data)
+            (bpy.data.lights if isinstance(data, bpy.types.Light) else bpy.data.meshes).remove(data)
+    return col
+
+
+def clear(scene):
+    _remove_objects(COLLECTION)
 
 
 def _material(name, shader, colour, image=None, interpolation="Closest", **inputs):
@@ -302,15 +309,9 @@ def background_albedo(texels) -> np.ndarray:
 
 
 def _clear_surroundings():
-    col = bpy.data.collections.get(SURROUNDINGS)
-    if col is None:
-        return
-    for obj in list(col.objects):
-        data = obj.data
-        bpy.data.objects.remove(obj, do_unlink=True)
-        if data is not None and data.users == 0:
-            (bpy.data.lights if isinstance(data, bpy.types.Light) else bpy.data.meshes).remove(data)
-    bpy.data.collections.remove(col)    # an emissive scene applied over a printed one keeps nothing of it
+    col = _remove_objects(SURROUNDINGS)
+    if col is not None:
+        bpy.data.collections.remove(col)    # an emissive scene applied over a printed one keeps nothing of it
 
 
 def build_surroundings(scene, sc, pack=True):

@@ -40,6 +40,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/score_opencv.py
 	$(BIN)/python benchmarks/rig_accuracy.py
 	$(BIN)/python benchmarks/degradation.py
+	$(BIN)/python benchmarks/calibration_views.py
 
 # The shipped rig: four cameras calibrated from a frame, a wand measured in 3-D (docs/rig.md).
 rig: $(STAMP)

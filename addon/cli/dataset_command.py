@@ -3,7 +3,7 @@
 from ..errors import EXIT_FAIL, EXIT_OK
 from .output import emit
 
-POSE_OPTIONS = ("box", "jitter", "roll_deg", "angle_deg", "overlap", "side_overlap", "strips")
+POSE_OPTIONS = ("box", "jitter", "roll_deg", "angle_deg", "overlap", "side_overlap", "strips", "max_tilt_deg")
 
 
 def cmd_dataset(args):
@@ -16,7 +16,7 @@ def cmd_dataset(args):
     summary = generate(args.scene, args.views, args.out, args.poses, args.seed, args.workers, args.shard,
                                args.resume, args.min_visible, progress=not args.json, scheduler=args.scheduler,
                                vary_iop=args.vary_iop, full_frame=args.full_frame,
-                               jpeg_quality=args.jpeg_quality, **opts)
+                               jpeg_quality=args.jpeg_quality, cells=args.cells, **opts)
     if args.json:
         emit(summary)
     else:

@@ -123,6 +123,12 @@ def build_parser():
     ds.add_argument("--overlap", type=float, help="strip: forward overlap (0..1)")
     ds.add_argument("--side-overlap", type=float, help="strip: side overlap (0..1)")
     ds.add_argument("--strips", type=float, help="strip: number of strips")
+    ds.add_argument("--max-tilt-deg", type=float, metavar="DEG",
+                    help="calibration: the largest tilt of the optical axis to the board's normal, about both image "
+                         "axes (0 <= DEG < 90; default 45)")
+    ds.add_argument("--cells", metavar="NXxNY",
+                    help="the frame's cells for the coverage (dataset.json, coverage.png) and the calibration "
+                         "planner (default 8x6)")
     ds.add_argument("--vary-iop", action="store_true",
                     help="each view its own interior orientation, drawn from the seed and the view: principal "
                          "distance (cx and cy alike) within +-2 %%, principal point within +-1 %% of the frame's "

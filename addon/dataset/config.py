@@ -5,7 +5,7 @@ import math
 from .. import scene_file
 from ..errors import InputError
 from ..scene_file import MIN_VISIBLE
-from . import intrinsics, poses
+from . import calibration_poses, intrinsics, poses
 
 MAX_ATTEMPTS = 200   # random poses redrawn at most this often before a view is refused
 # JPEG's quality scale: OpenCV writes 0 as 1 and 101 as 100 (the same bytes, measured on
@@ -23,11 +23,14 @@ def parse_shard(spec):
     return i, n
 
 
-def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=False, jpeg_quality=None):
+def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=False, jpeg_quality=None,
+             cells=None):
     """(Scene, the settings dict written to dataset.json); InputError naming a bad option.
-    ``vary_iop`` and ``jpeg_quality`` (the views as JPEGs of that quality, 1..100) are
-    recorded only when set, so the settings of a dataset without them are what they were
-    before the options existed (``--resume`` compares them)."""
+    ``vary_iop``, ``jpeg_quality`` (the views as JPEGs of that quality, 1..100) and ``cells``
+    (the coverage's cells, 'NXxNY', when not the default: ``coverage``) are recorded only
+    when set, so the settings of a dataset without them are what they were before the
+    options existed (``--resume`` compares them). Calibration poses record their
+    ``max_tilt_deg``, the default included."""
     if not (isinstance(views, int) and views > 0):
         raise InputError(f"--views must be a positive integer; got {views}")
     if kind not in poses.KINDS:
@@ -41,6 +44,12 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
     for k, v in pose_options.items():
         if v is not None and (not math.isfinite(v) or v < 0):
             raise InputError(f"--{k.replace('_', '-')} must be a finite number >= 0; got {v}")
+    nxy = calibration_poses.parse_cells(cells if cells is not None else calibration_poses.CELLS)
+    pose_options = dict(pose_options)
+    if kind == "calibration" and pose_options.get("max_tilt_deg") is None:
+        pose_options["max_tilt_deg"] = calibration_poses.MAX_TILT_DEG
+    if pose_options.get("max_tilt_deg") is not None:
+        calibration_poses.check_options(pose_options["max_tilt_deg"])
     sc = scene_file.load(scene_path)
     cfg = {"scene": sc.raw, "views": views, "poses": kind, "seed": seed,
            "min_visible": min_visible, "pose_options": {k: v for k, v in pose_options.items() if v is not None}}
@@ -48,7 +57,14 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
         cfg["vary_iop"] = True
     if jpeg_quality is not None:
         cfg["jpeg_quality"] = jpeg_quality
+    if nxy != calibration_poses.CELLS:
+        cfg["cells"] = list(nxy)
     return sc, cfg
+
+
+def cells(cfg):
+    """(nx, ny): the dataset's coverage cells (``settings``)."""
+    return tuple(cfg.get("cells", calibration_poses.CELLS))
 
 
 def view_intrinsics(sc, cfg, view):
@@ -61,6 +77,13 @@ def plan(sc, cfg, view, view_iop=None):
     """(Eop, redraws) for one view: the first pose that sees ``min_visible`` targets, with
     the view's own (Iop, Distortion or None) ``view_iop`` when given (``view_intrinsics``)."""
     vsc = intrinsics.view_scene(sc, view_iop)
+    if cfg["poses"] == "calibration":     # planned all at once, for the scene's own camera
+        eop = calibration_poses.plan(sc, cfg["views"], cfg["seed"], cells(cfg), cfg["pose_options"]["max_tilt_deg"],
+                                     cfg["min_visible"])[view]
+        if scene_file.visible(vsc, vsc.iop, eop).sum() >= cfg["min_visible"]:
+            return eop, 0
+        raise InputError(f"view {view}: its calibration pose sees fewer than {cfg['min_visible']} targets "
+                         "through the view's own intrinsics (--vary-iop); lower --min-visible")
     for attempt in range(MAX_ATTEMPTS):
         eop = poses.pose(cfg["poses"], sc, view, cfg["views"], cfg["seed"], attempt, **cfg["pose_options"])
         if scene_file.visible(vsc, vsc.iop, eop).sum() >= cfg["min_visible"]:

@@ -2,7 +2,10 @@
 
 Layout of DIR:
   dataset.json            the generator settings (written first; a folder holding other
-                          settings is refused)
+                          settings is refused), and, once every view is present, the views'
+                          coverage of the frame (``coverage``)
+  coverage.png            observations per cell of the frame, the targets' images outlined
+                          (``coverage.coverage_figure``), written when every view is present
   views/NNNNNN.png        the render (16-bit grey PNG; with the scene's camera.sensor its
                           image, 8-bit for an 8-bit sensor: ``sensor``), or NNNNNN.jpg with
                           --jpeg-quality (8-bit grey JPEG, ``worker.render_view``)
@@ -48,17 +51,23 @@ def complete_views(out, n, image=".png"):
 
 def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/1", resume=False,
              min_visible=MIN_VISIBLE, progress=True, scheduler=None, vary_iop=False, full_frame=False,
-             jpeg_quality=None, **pose_options):
+             jpeg_quality=None, cells=None, **pose_options):
     """Render a dataset (or this shard of it). Returns a summary dict. ``vary_iop``: each
     view its own IOP and distortion (``intrinsics``). ``jpeg_quality``: the views as
     ``NNNNNN.jpg`` of that quality (``worker.render_view``), a setting of the dataset.
     ``full_frame``: render whole frames, not the regions the targets cover (``worker``);
     the images are the same, so it is not a setting of the dataset and a resume may change it."""
-    sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop, jpeg_quality)
+    sc, cfg = settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop, jpeg_quality, cells)
     image = image_suffix(cfg.get("jpeg_quality"))
     si, sn = parse_shard(shard)
     if not (isinstance(workers, int) and workers >= 1):
         raise InputError(f"--workers must be >= 1; got {workers}")
+    # every pose of this shard planned before the folder is touched: a pose the limits
+    # refuse is bad input, and nothing is written for it
+    planned = {}
+    for v in range(si, views, sn):
+        view_iop = view_intrinsics(sc, cfg, v)
+        planned[v] = (*plan(sc, cfg, v, view_iop), view_iop)
     out = Path(out)
     existing = out / "dataset.json"
     if existing.exists():
@@ -66,7 +75,7 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
             old = json.loads(existing.read_text())
         except json.JSONDecodeError:
             raise InputError(f"{out}: dataset.json is unreadable; not a dltlab dataset folder") from None
-        if old != cfg:
+        if {k: v for k, v in old.items() if k != "coverage"} != cfg:    # coverage: written when complete
             raise InputError(f"{out} holds another dataset (different scene or settings); choose an empty folder")
         if not resume and sn == 1 and complete_views(out, views, image):
             raise InputError(f"{out} already holds views of this dataset; add --resume to finish it")
@@ -83,8 +92,7 @@ def generate(scene_path, views, out, kind="random", seed=0, workers=1, shard="0/
     jobs = []
     redrawn = 0
     for v in todo:
-        view_iop = view_intrinsics(sc, cfg, v)
-        eop, r = plan(sc, cfg, v, view_iop)
+        eop, r, view_iop = planned[v]
         redrawn += r
         jobs.append((v, eop.as_array().tolist(), r, to_job(view_iop)))
     if scheduler:

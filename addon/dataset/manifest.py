@@ -1,4 +1,4 @@
-"""A finished dataset's exports and manifest (``finish``), and its verification
+"""A finished dataset's coverage, exports and manifest (``finish``), and its verification
 (``verify``). The manifest is written last, when every view is present: its presence
 marks the dataset complete."""
 
@@ -12,6 +12,8 @@ import numpy as np
 from .. import __version__
 from ..atomic import write_json
 from ..formats import bop, colmap, opencv
+from . import coverage
+from .config import cells
 from .truth import check_view, image_suffix
 from .worker import JSON_FORMAT, view_path
 
@@ -25,12 +27,17 @@ def sha256(path):
 
 
 def finish(out, cfg):
-    """Exports and the manifest (last), once every view is present."""
+    """The coverage (into dataset.json, and coverage.png), the exports and the manifest
+    (last), once every view is present."""
     import bpy
     import cv2
 
     out = Path(out)
     views = [json.loads(view_path(out, v, ".json").read_text()) for v in range(cfg["views"])]
+    cfg = {**cfg, "coverage": coverage.of_views(views, cells(cfg))}
+    write_json(out / "dataset.json", cfg, **JSON_FORMAT)
+    coverage.write_figure(views, cells(cfg), out / "coverage.png",
+                          f"{cfg['scene']['name']}: {cfg['views']} {cfg['poses']} views, seed {cfg['seed']}")
     colmap.write_model(views, out / "colmap")
     bop.write_bop(views, out / "bop")
     (out / "opencv").mkdir(exist_ok=True)
@@ -98,9 +105,34 @@ def _check_imaging(scene, view, t):
     return bad
 
 
+def _check_coverage(out, manifest, truths, problems):
+    """Problems of dataset.json's coverage against the one the views' truth gives (a
+    dataset made before coverage existed has none, and none is asked of it)."""
+    try:
+        cfg = json.loads((Path(out) / "dataset.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return       # the checksums and _dataset_scene report it
+    got = cfg.get("coverage")
+    if got is None:
+        return
+    try:
+        want = coverage.of_views(truths, tuple(got["cells"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        problems.append(f"{out}: dataset.json's coverage is unreadable ({exc})")
+        return
+    if tuple(got["cells"]) != tuple(cells(cfg)):
+        problems.append(f"{out}: dataset.json's coverage has cells {got['cells']}; its settings give "
+                        f"{list(cells(cfg))}")
+    for k, w in want.items():
+        if k != "cells" and got.get(k) != w:
+            problems.append(f"{out}: dataset.json's coverage {k} is {got.get(k)}; the views' truth gives {w}")
+    if "coverage.png" not in manifest.get("files", {}):
+        problems.append(f"{out}: coverage.png has no checksum in the manifest")
+
+
 def verify(out):
-    """Re-check a dataset: checksums, missing views, and the stored ground truth against
-    the stored projections. Returns (ok, problems)."""
+    """Re-check a dataset: checksums, missing views, the stored ground truth against
+    the stored projections, and the coverage against the views. Returns (ok, problems)."""
     out = Path(out)
     problems = []
     mpath = out / "manifest.json"
@@ -117,6 +149,7 @@ def verify(out):
         elif sha256(p) != digest:
             problems.append(f"corrupt (checksum): {rel}")
     scene = _dataset_scene(out, problems)
+    truths = []
     for v in range(manifest["views"]):
         p = view_path(out, v, ".json")
         if not p.exists():
@@ -129,9 +162,12 @@ def verify(out):
                                 "(iop.alpha is now iop.alpha_rad); regenerate the dataset")
                 continue
             problems.extend(check_view(t))
+            truths.append(t)
             problems.extend(_check_image(out, manifest, v, t))
             if scene is not None:
                 problems.extend(_check_imaging(scene, v, t))
         except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
             problems.append(f"view {v}: unreadable ground truth ({exc})")
+    if len(truths) == manifest["views"]:
+        _check_coverage(out, manifest, truths, problems)
     return not problems, problems

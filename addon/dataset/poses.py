@@ -14,6 +14,10 @@ units and radians, R image to ground).
   orbit   views evenly spaced in azimuth on the circle around the field's vertical axis
           through the declared camera (same height, same horizontal distance), looking
           at the centroid, with the declared roll.
+  calibration  views planned to cover the frame for a calibration (``calibration_poses``):
+          close-ups and farther views, tilted up to ``max_tilt_deg`` (default 45) about both
+          image axes, rolled, chosen so that every cell of the frame (``cells``) holds
+          observations; the whole plan at once, from the seed.
   strip   an aerial strip: the declared camera's attitude, centres along its image x axis
           projected on the ground plane, spaced for ``overlap`` forward overlap of the
           image footprint (default 0.6); several strips side by side at ``side_overlap``
@@ -27,8 +31,9 @@ import numpy as np
 from ..core import Eop
 from ..core.rotation import frame_from_z, opk_from_rotation
 from ..errors import InputError
+from . import calibration_poses
 
-KINDS = ("random", "orbit", "strip")
+KINDS = ("random", "orbit", "strip", "calibration")
 BOX_FRACTION = 0.2      # random: default position range, of the camera's distance to the field
 JITTER_FRACTION = 0.05  # random: default look-at jitter, of the field's extent
 ROLL_DEG = 10.0         # random: default roll range
@@ -58,6 +63,10 @@ def pose(kind, sc, view, n_views, seed, attempt=0, **opt):
     """The EOP of view ``view`` (0..n_views-1) of scene ``sc``."""
     if kind not in KINDS:
         raise InputError(f"unknown pose kind {kind!r}; choose one of {KINDS}")
+    if kind == "calibration":   # planned all at once (``calibration_poses``): no attempts
+        return calibration_poses.plan(sc, n_views, seed, opt.get("cells", calibration_poses.CELLS),
+                                      opt.get("max_tilt_deg", calibration_poses.MAX_TILT_DEG),
+                                      opt.get("min_visible", 6))[view]
     rng = np.random.default_rng([seed, view, attempt])
     C0 = sc.eop.centre
     R0 = sc.eop.R_image_to_ground

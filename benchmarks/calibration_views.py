@@ -109,7 +109,8 @@ def dataset(scene_path, kind, views, workers):
     if (out / "manifest.json").is_file():
         old = json.loads((out / "dataset.json").read_text())
         old.pop("coverage", None)
-        if old == cfg and _run([DLTLAB, "dataset", "verify", out]).returncode == 0:
+        if old == cfg and _run([DLTLAB, "dataset", "verify", out]).returncode == 0 and _as_planned(out, scene_path,
+                                                                                                  kind, views):
             return out, None
     shutil.rmtree(out, ignore_errors=True)
     t0 = time.perf_counter()
@@ -120,6 +121,18 @@ def dataset(scene_path, kind, views, workers):
     if r.returncode != 0:
         sys.exit(f"dltlab dataset failed (exit {r.returncode}):\n{r.stderr[-2000:]}")
     return out, time.perf_counter() - t0
+
+
+def _as_planned(out, scene_path, kind, views):
+    """The rendered views are at the poses the planner gives now (a dataset rendered by an
+    older planner is rendered again)."""
+    sc, cfg = config.settings(scene_path, views, kind, 0, 6, {})
+    for v in range(views):
+        e = config.plan(sc, cfg, v)[0]
+        t = json.loads((out / "views" / f"{v:06d}.json").read_text())["eop"]
+        if max(abs(t[k] - getattr(e, k)) for k in ("X0", "Y0", "Z0")) > 1e-5:
+            return False
+    return True
 
 
 def prefix(full, scene_path, kind, views):

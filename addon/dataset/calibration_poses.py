@@ -5,12 +5,15 @@ of a board around one camera observe the middle of the frame, and a calibration 
 to them is wrong where no board was seen (mrcal's documentation, "dancing" study: close-ups
 that fill the frame, tilts of about 45 degrees, many views). This planner chooses the
 views from a finite set of candidates so that every cell of the frame (``cells``, 8 x 6 by
-default) holds observations, the corners and edges as often as the centre.
+default) holds observations, the corners and edges about as often as the centre (20
+planned views of one board: 17-39 observations in a border cell, 32-49 in an inner one;
+``benchmarks/calibration_views.py``).
 
 **The field's frame.** Its centre c is the targets' centroid, its normal n their mean
 normal (``Scene.target_normals``: a ChArUco board's own, a disc's towards the declared
 camera; the plane's normal towards the declared camera where they cancel), and its axes
-e1, e2 the principal directions of the targets in the plane normal to n, e1 x e2 = n. A
+e1, e2 the principal directions of the targets in the plane normal to n, e1 x e2 = n, e1
+on the side of the declared camera's image x (an SVD's sign is not defined). A
 planar board, a pair of boards or a 3-D field are all planned the same way.
 
 **A candidate** is the camera frontal to the field (image x, y, z along e1, e2, n), rolled
@@ -55,24 +58,35 @@ import numpy as np
 
 from .. import lens
 from ..core import Eop
-from ..core.frames import pixel_calibration_matrix, project_to_pixels
+from ..core.frames import opencv_frame_to_image_frame, pixel_calibration_matrix, project_to_pixels
 from ..core.rotation import opk_from_rotation
 from ..errors import InputError
+from ..scene_file import MIN_VISIBLE
 
 CELLS = (8, 6)               # default cells over the frame (along u, along v)
-MAX_TILT_DEG = 45.0          # default largest tilt of the optical axis to the field's normal
-DISTANCES = (1.0, 2.2, 1.5)  # of the frontal fill distance, in the order views take them
+MAX_CELLS = 256              # the candidates grow with the cells (156 each): 16 x 16 plans in seconds
+MAX_TILT_DEG = 45.0          # default largest tilt of the optical axis to the field's normal (mrcal's dance)
+# of the frontal fill distance, in the order views take them: the close-up reaches the
+# frame's edges, the farthest puts a whole board in a corner cell's reach
+DISTANCES = (1.0, 2.2, 1.5)
 ROLLS_DEG = (0.0, 30.0, 90.0, -30.0)
 ROLL_JITTER_DEG = 10.0
 AIM_JITTER = 0.25            # of a cell's size, each way
-FACING_DEG = 75.0            # a target seen more obliquely than this is not observed
-PARTIAL_SHARE = 0.5          # a view past the frame's edge observes at least this share
-MAX_BLUR_PX = 2.0            # in focus: the blur circle's diameter at most this
+# a target seen more obliquely than this is not observed: a 45 degree tilt plus half a
+# wide lens's field of view, and a margin below edge-on, where markers stop decoding
+FACING_DEG = 75.0
+# a view past the frame's edge observes at least this share: enough of a board for its
+# homography and the lens's pull near the corner
+PARTIAL_SHARE = 0.5
+# in focus: a blur circle of 2 px moved ChArUco corners by a few thousandths of a pixel
+# (benchmarks/degradation.py, 2 px defocus); beyond it corners start to be lost
+MAX_BLUR_PX = 2.0
 STREAM = 0xCA1               # the seed's stream for this planner, apart from the others'
 
 
-def parse_cells(spec):
-    """(nx, ny) from 'NXxNY' (or a pair); InputError naming a bad one."""
+def parse_cells(spec, width_px=None, height_px=None):
+    """(nx, ny) from 'NXxNY' (or a pair), at most MAX_CELLS and, given the frame, no more
+    cells than pixels along each axis; InputError naming a bad one."""
     if isinstance(spec, (list, tuple)):
         parts = list(spec)
     else:
@@ -83,6 +97,9 @@ def parse_cells(spec):
         raise InputError(f"--cells must be NXxNY with two positive integers, e.g. 8x6; got {spec!r}") from None
     if nx <= 0 or ny <= 0:
         raise InputError(f"--cells must be NXxNY with two positive integers, e.g. 8x6; got {spec!r}")
+    if nx * ny > MAX_CELLS or (width_px is not None and (nx > width_px or ny > height_px)):
+        raise InputError(f"--cells {nx}x{ny}: at most {MAX_CELLS} cells, and no more than the frame's pixels "
+                         "along each axis")
     return nx, ny
 
 
@@ -120,6 +137,9 @@ def field_frame(sc):
     e1 = np.linalg.svd(Q)[2][0]
     e1 = e1 - (e1 @ n) * n
     e1 /= np.linalg.norm(e1)
+    x0 = sc.eop.R_image_to_ground[:, 0]
+    if e1 @ x0 < 0 or (abs(e1 @ x0) < 1e-9 and e1 @ sc.eop.R_image_to_ground[:, 1] < 0):
+        e1 = -e1
     e2 = np.cross(n, e1)
     return c, e1, e2, n
 
@@ -159,6 +179,7 @@ class Candidates:
         normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
         rng = np.random.default_rng([seed, STREAM])
         tilts = tilt_classes(max_tilt_deg)
+        self.n_tilt = len(tilts)
         self.eops, cls, hist, self.observed = [], [], [], []
         cos_facing = math.cos(math.radians(FACING_DEG))
         n_targets = len(sc.points)
@@ -175,7 +196,7 @@ class Candidates:
                             u = (i + 0.5 + AIM_JITTER * ju) * W / nx - 0.5
                             v = (j + 0.5 + AIM_JITTER * jv) * H / ny - 0.5
                             # the aim pixel's ray: OpenCV's frame, the image frame, then ground
-                            ray = R @ (np.array([1.0, -1.0, -1.0]) * (Kinv @ [u, v, 1.0]))
+                            ray = R @ opencv_frame_to_image_frame(Kinv @ [u, v, 1.0])
                             C = c - dm * d_fill * ray / np.linalg.norm(ray)
                             eop = Eop(*map(float, C), *opk)
                             seen, uv = self._observed(sc, eop, normals, cos_facing)
@@ -230,12 +251,16 @@ def cell_counts(uv_list, width_px, height_px, cells):
 def choose(cands, n_views):
     """Indices into ``cands`` of the plan's views (module docstring)."""
     total = len(cands.eops)
+    if total == 0:
+        raise InputError(f"--views {n_views}: the field allows no calibration view under these limits: none "
+                         f"holds the whole field or half of it in the frame, facing within {FACING_DEG:g} "
+                         "degrees, in focus, with --min-visible targets")
     if n_views > total:
         raise InputError(f"--views {n_views}: the field allows {total} calibration views under these limits "
                          f"(tilt, cells, --min-visible, the frame and focus); ask for at most {total}")
     counts = np.zeros(cands.hist.shape[1])
     free = np.ones(total, bool)
-    n_dist, n_tilt = len(DISTANCES), int(cands.cls[:, 1].max()) + 1 if total else 1
+    n_dist, n_tilt = len(DISTANCES), cands.n_tilt
     rank = np.empty(total, int)
     rank[cands.order] = np.arange(total)
     chosen = []
@@ -263,11 +288,14 @@ def _plan(scene_json, n_views, seed, cells, max_tilt_deg, min_visible):
     return tuple(cands.eops[i] for i in choose(cands, n_views))
 
 
-def plan(sc, n_views, seed, cells=CELLS, max_tilt_deg=MAX_TILT_DEG, min_visible=6):
+def plan(sc, n_views, seed, cells=CELLS, max_tilt_deg=MAX_TILT_DEG, min_visible=MIN_VISIBLE):
     """The plan's EOPs (tuple of ``n_views``), deterministic from (scene, seed, options);
-    InputError for bad options or more views than the limits allow."""
+    InputError for bad options or more views than the limits allow. The plan is of the
+    scene file's camera (``sc.raw``, validated again: the cache's key), whatever the
+    fields of ``sc`` say (a view's own intrinsics, ``intrinsics.view_scene``, are not
+    planned for)."""
     check_options(max_tilt_deg)
-    cells = parse_cells(cells)
+    cells = parse_cells(cells, sc.width_px, sc.height_px)
     if not (isinstance(n_views, int) and n_views > 0):
         raise InputError(f"--views must be a positive integer; got {n_views}")
     return _plan(json.dumps(sc.raw, sort_keys=True), n_views, int(seed), cells, float(max_tilt_deg),

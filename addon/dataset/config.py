@@ -44,13 +44,16 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
     for k, v in pose_options.items():
         if v is not None and (not math.isfinite(v) or v < 0):
             raise InputError(f"--{k.replace('_', '-')} must be a finite number >= 0; got {v}")
-    nxy = calibration_poses.parse_cells(cells if cells is not None else calibration_poses.CELLS)
+    if not (isinstance(seed, int) and seed >= 0):
+        raise InputError(f"--seed must be an integer >= 0; got {seed}")
     pose_options = dict(pose_options)
     if kind == "calibration" and pose_options.get("max_tilt_deg") is None:
         pose_options["max_tilt_deg"] = calibration_poses.MAX_TILT_DEG
     if pose_options.get("max_tilt_deg") is not None:
         calibration_poses.check_options(pose_options["max_tilt_deg"])
     sc = scene_file.load(scene_path)
+    nxy = calibration_poses.parse_cells(cells if cells is not None else calibration_poses.CELLS,
+                                        sc.width_px, sc.height_px)
     cfg = {"scene": sc.raw, "views": views, "poses": kind, "seed": seed,
            "min_visible": min_visible, "pose_options": {k: v for k, v in pose_options.items() if v is not None}}
     if vary_iop:
@@ -63,8 +66,12 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
 
 
 def cells(cfg):
-    """(nx, ny): the dataset's coverage cells (``settings``)."""
-    return tuple(cfg.get("cells", calibration_poses.CELLS))
+    """(nx, ny): the dataset's coverage cells (``settings``); ValueError where dataset.json
+    holds something else."""
+    nxy = tuple(cfg.get("cells", calibration_poses.CELLS))
+    if not (len(nxy) == 2 and all(isinstance(k, int) and k > 0 for k in nxy)):
+        raise ValueError(f"the settings' cells {cfg.get('cells')!r} are not two positive integers")
+    return nxy
 
 
 def view_intrinsics(sc, cfg, view):

@@ -4,8 +4,9 @@ The frame is split into nx x ny cells (``--cells``, 8 x 6 by default) of equal s
 (u, v) (the first pixel's centre at 0, the frame spanning -0.5 .. W - 0.5) falls in cell
 floor((u + 0.5) nx / W), floor((v + 0.5) ny / H). An **observation** is a target a view's
 truth marks visible (``views/NNNNNN.json``: in front and inside the frame, the one
-visibility rule of ``core.frames.project_to_pixels``) at its true projection; the same rule
-counts the calibration planner's observations (``calibration_poses``). Where a detector
+visibility rule of ``core.frames.project_to_pixels``) at its true projection; the
+calibration planner (``calibration_poses``) counts by the same rule and besides drops a
+target seen beyond its FACING_DEG, which the truth still marks visible. Where a detector
 misses a target at the frame's edge (a ChArUco corner whose pattern the edge cuts), the
 detections cover less: ``benchmarks/calibration_views.py`` reports both.
 

@@ -5,7 +5,7 @@ Layout of DIR:
                           settings is refused), and, once every view is present, the views'
                           coverage of the frame (``coverage``)
   coverage.png            observations per cell of the frame, the targets' images outlined
-                          (``coverage.coverage_figure``), written when every view is present
+                          (``coverage.write_figure``), written when every view is present
   views/NNNNNN.png        the render (16-bit grey PNG; with the scene's camera.sensor its
                           image, 8-bit for an 8-bit sensor: ``sensor``), or NNNNNN.jpg with
                           --jpeg-quality (8-bit grey JPEG, ``worker.render_view``)
@@ -20,7 +20,8 @@ Layout of DIR:
   manifest.json           generator settings, versions, seed, SHA-256 of every file;
                           written last, when every view is present (``manifest``)
 
-Determinism: poses depend only on (seed, view, attempt) (``poses``, planned by ``config``), and with
+Determinism: poses depend only on (seed, view, attempt) (``poses``, planned by ``config``; calibration
+poses on the seed and the view count, the whole plan at once: ``calibration_poses``), and with
 --vary-iop each view's IOP and distortion only on (seed, view) (``intrinsics``); a view whose pose
 sees fewer than ``min_visible`` targets is redrawn (attempt + 1) and the number of redraws
 is recorded. The ground-truth JSON holds no timings, paths or checksums, so it is the same

@@ -33,9 +33,11 @@ def finish(out, cfg):
     import cv2
 
     out = Path(out)
+    # a finish run again (--resume) rewrites dataset.json: the old manifest must not vouch
+    # for the folder meanwhile
+    (out / "manifest.json").unlink(missing_ok=True)
     views = [json.loads(view_path(out, v, ".json").read_text()) for v in range(cfg["views"])]
     cfg = {**cfg, "coverage": coverage.of_views(views, cells(cfg))}
-    write_json(out / "dataset.json", cfg, **JSON_FORMAT)
     coverage.write_figure(views, cells(cfg), out / "coverage.png",
                           f"{cfg['scene']['name']}: {cfg['views']} {cfg['poses']} views, seed {cfg['seed']}")
     colmap.write_model(views, out / "colmap")
@@ -43,6 +45,7 @@ def finish(out, cfg):
     (out / "opencv").mkdir(exist_ok=True)
     for v in views:
         opencv.write_opencv_yaml(v, out / "opencv" / f"{v['view']:06d}.yml")
+    write_json(out / "dataset.json", cfg, **JSON_FORMAT)     # its coverage, last before the manifest
     files = sorted(p for p in out.rglob("*") if p.is_file() and p.name != "manifest.json"
                    and not p.name.startswith("."))   # hidden: temporaries (``atomic``) and the like
     manifest = {
@@ -116,13 +119,16 @@ def _check_coverage(out, manifest, truths, problems):
     if got is None:
         return
     try:
-        want = coverage.of_views(truths, tuple(got["cells"]))
+        nxy = tuple(got["cells"])
+        if not (len(nxy) == 2 and all(isinstance(k, int) and k > 0 for k in nxy)):
+            raise ValueError(f"cells {got['cells']!r} are not two positive integers")
+        want = coverage.of_views(truths, nxy)
+        setting = cells(cfg)
     except (KeyError, TypeError, ValueError) as exc:
         problems.append(f"{out}: dataset.json's coverage is unreadable ({exc})")
         return
-    if tuple(got["cells"]) != tuple(cells(cfg)):
-        problems.append(f"{out}: dataset.json's coverage has cells {got['cells']}; its settings give "
-                        f"{list(cells(cfg))}")
+    if nxy != tuple(setting):
+        problems.append(f"{out}: dataset.json's coverage has cells {list(nxy)}; its settings give {list(setting)}")
     for k, w in want.items():
         if k != "cells" and got.get(k) != w:
             problems.append(f"{out}: dataset.json's coverage {k} is {got.get(k)}; the views' truth gives {w}")

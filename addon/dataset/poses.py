@@ -31,7 +31,6 @@ import numpy as np
 from ..core import Eop
 from ..core.rotation import frame_from_z, opk_from_rotation
 from ..errors import InputError
-from . import calibration_poses
 
 KINDS = ("random", "orbit", "strip", "calibration")
 BOX_FRACTION = 0.2      # random: default position range, of the camera's distance to the field
@@ -63,10 +62,9 @@ def pose(kind, sc, view, n_views, seed, attempt=0, **opt):
     """The EOP of view ``view`` (0..n_views-1) of scene ``sc``."""
     if kind not in KINDS:
         raise InputError(f"unknown pose kind {kind!r}; choose one of {KINDS}")
-    if kind == "calibration":   # planned all at once (``calibration_poses``): no attempts
-        return calibration_poses.plan(sc, n_views, seed, opt.get("cells", calibration_poses.CELLS),
-                                      opt.get("max_tilt_deg", calibration_poses.MAX_TILT_DEG),
-                                      opt.get("min_visible", 6))[view]
+    if kind == "calibration":
+        raise InputError("calibration poses are planned all at once, for the dataset's cells and --min-visible: "
+                         "dataset.config.plan (calibration_poses.plan), not one pose at a time")
     rng = np.random.default_rng([seed, view, attempt])
     C0 = sc.eop.centre
     R0 = sc.eop.R_image_to_ground

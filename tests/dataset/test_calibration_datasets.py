@@ -73,6 +73,11 @@ def test_verify_reports_a_coverage_the_views_do_not_give(planned, tmp_path):
     p = run("verify", bad)
     assert p.returncode == 1
     assert "coverage min_per_cell is" in p.stdout and "coverage share is 0.5; the views' truth gives 1.0" in p.stdout
+    # an unreadable coverage is a problem, not a traceback
+    cfg["coverage"]["cells"] = [0, 3]
+    _rewrite(bad, cfg)
+    p = run("verify", bad)
+    assert p.returncode == 1 and "coverage is unreadable" in p.stdout and "Traceback" not in p.stderr
     # a dataset from before the coverage existed has none, and verifies
     del cfg["coverage"]
     _rewrite(bad, cfg)
@@ -97,7 +102,9 @@ def test_resume_and_shards_of_a_calibration_dataset(planned, tmp_path):
     (["--views", 3, "--poses", "calibration", "--cells", "0x6"], "--cells must be NXxNY with two positive integers"),
     (["--views", 3, "--cells", "8x"], "--cells must be NXxNY"),
     (["--views", 8000, "--poses", "calibration"], "calibration views under these limits"),
-    (["--views", 3, "--poses", "calibration", "--min-visible", 25], "the field allows 0 calibration views"),
+    (["--views", 3, "--poses", "calibration", "--min-visible", 25], "the field allows no calibration view"),
+    (["--views", 3, "--poses", "calibration", "--cells", "700x2"], "no more than the frame's pixels"),
+    (["--views", 3, "--seed", -1], "--seed must be an integer >= 0"),
 ])
 def test_bad_planner_options_one_line_exit_2_nothing_written(tmp_path, args, words):
     p = run("--scene", SMALL, "--out", tmp_path / "o", *args)

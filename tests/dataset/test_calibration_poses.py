@@ -86,10 +86,11 @@ def test_every_planned_view_keeps_the_limits_and_varies_distance_tilt_and_roll()
     sc = scene(board_scene(np.random.default_rng(4)))
     c, e1, e2, n = cp.field_frame(sc)
     eops = cp.plan(sc, 26, seed=5, cells=(4, 3), max_tilt_deg=40.0)
-    tilts, axes, dists, rolls = [], [], [], []
+    tilts, axes, dists, rolls, whole = [], [], [], [], []
     for e in eops:
         seen, _ = observed(sc, e)
         assert seen.sum() >= 6 and (seen.all() or seen.mean() >= cp.PARTIAL_SHARE)
+        whole.append(bool(seen.all()))
         R = e.R_image_to_ground
         tilt = math.degrees(math.acos(np.clip(R[:, 2] @ n, -1, 1)))
         assert tilt <= 40.0 + 1e-6
@@ -104,6 +105,7 @@ def test_every_planned_view_keeps_the_limits_and_varies_distance_tilt_and_roll()
     assert any(a < 10 or a > 170 for a in axes) and any(80 < a < 100 for a in axes)
     assert max(dists) / min(dists) > 1.8
     assert np.ptp(np.unwrap(np.radians(rolls))) > math.radians(60)
+    assert any(whole) and not all(whole)       # whole boards, and views reaching past the frame's edge
 
 
 def test_views_in_focus_under_an_aperture():
@@ -146,6 +148,7 @@ def test_plans_are_deterministic_prefixes_and_follow_the_seed():
     ({"cells": "8x-2"}, "--cells must be NXxNY with two positive integers"),
     ({"cells": "8"}, "--cells must be NXxNY with two positive integers"),
     ({"cells": "eightxsix"}, "--cells must be NXxNY with two positive integers"),
+    ({"cells": "100x100"}, f"--cells 100x100: at most {cp.MAX_CELLS} cells"),
 ])
 def test_bad_planner_options_are_refused(kw, words):
     sc = scene_mod.load(ROOT / "tests" / "data" / "small-discs.json")
@@ -183,3 +186,21 @@ def test_settings_record_the_tilt_and_cells_only_when_not_the_default(tmp_path):
     assert cfg["cells"] == [4, 3] and cfg["pose_options"] == {} and config.cells(cfg) == (4, 3)
     with pytest.raises(InputError, match="--max-tilt-deg"):
         config.settings(p, 4, "random", 0, 6, {"max_tilt_deg": 95.0})
+
+
+def test_vary_iop_views_keep_the_plan_and_their_own_intrinsics(tmp_path):
+    p = tmp_path / "s.json"
+    p.write_text(json.dumps(board_scene(np.random.default_rng(10))))
+    sc, cfg = config.settings(p, 6, "calibration", 3, 6, {}, vary_iop=True, cells="4x3")
+    want = cp.plan(sc, 6, 3, (4, 3))
+    for v in range(6):
+        vi = config.view_intrinsics(sc, cfg, v)
+        assert vi is not None and vi[0] != sc.iop
+        assert config.plan(sc, cfg, v, vi) == (want[v], 0)
+
+
+def test_an_empty_candidate_set_says_so():
+    sc = scene(board_scene(np.random.default_rng(11)))
+    cands = cp.Candidates(sc, (2, 2), 45.0, len(sc.points) + 1, 0)
+    with pytest.raises(InputError, match="the field allows no calibration view under these limits"):
+        cp.choose(cands, 1)

@@ -28,9 +28,10 @@ BAR_GAP, BAR_WIDTH = 24, 22
 EMPTY_BGR = (60, 20, 200)   # a cell no view observes: red, off the colour scale
 
 
-def observations(truth):
-    """(n, 2) px: the true projections a view's truth marks visible."""
-    uv = [(t["u"], t["v"]) for t in truth["targets"] if t["visible"]]
+def observations(truth, ids=None):
+    """(n, 2) px: the true projections a view's truth marks visible (of the targets
+    ``ids`` only, when given)."""
+    uv = [(t["u"], t["v"]) for t in truth["targets"] if t["visible"] and (ids is None or t["id"] in ids)]
     return np.array(uv, float).reshape(-1, 2)
 
 
@@ -59,7 +60,7 @@ def of_views(truths, cells):
 def draw(c, footprints, width_px, height_px, title=""):
     """The figure (BGR uint8): observations per cell on a linear scale with each cell's
     count written in it, empty cells red, and the outline of the union of ``footprints``
-    (each view's targets' convex hull, (k, 2) px)."""
+    (convex hulls (k, 2) px: ``footprints``)."""
     import cv2
 
     from ..figures import _colours, _linear_ticks, _text, _vertical_text
@@ -123,24 +124,36 @@ def draw(c, footprints, width_px, height_px, title=""):
     _text(img, title or "coverage of the frame", (MARGIN_LEFT, 18), 0.7, 2)
     _text(img, f"{nx} x {ny} cells over the {width_px} x {height_px} px frame: {100 * sm['share']:.0f} % observed, "
                f"min {sm['min_per_cell']}, median {sm['median_per_cell']:g} per cell", (MARGIN_LEFT, 46), 0.5)
-    _text(img, "red: no observation; line: the union of the views' targets' images (each view's convex hull)",
+    _text(img, "red: no observation; line: the union of the targets' images (a convex hull per view and board)",
           (MARGIN_LEFT, fh - 14), 0.46)
     return img
 
 
-def footprints(truths):
-    """Each view's targets' image: the convex hull (k, 2) px of its observations."""
+def groups(scene):
+    """The target ids whose image is one piece: each ChArUco board's corners, or the whole
+    field (None) for other targets (``footprints``)."""
+    if scene is None or scene.target_kind != "charuco" or len(scene.boards) < 2:
+        return None
+    from ..boards import corner_count
+
+    return [set(range(b["first_corner_id"], b["first_corner_id"] + corner_count(b))) for b in scene.boards]
+
+
+def footprints(truths, id_groups=None):
+    """The targets' images: per view the convex hull (k, 2) px of its observations, one
+    per group of ``id_groups`` (each board of a ChArUco field: ``groups``), else one."""
     from ..detect.occlusion import hull
 
-    return [hull(observations(t)) for t in truths]
+    return [hull(observations(t, ids)) for t in truths for ids in (id_groups or [None])]
 
 
-def write_figure(truths, cells, path, title=""):
-    """coverage.png of the views' truth ``truths``; SetupError when it cannot be written."""
+def write_figure(truths, cells, path, title="", id_groups=None):
+    """coverage.png of the views' truth ``truths`` (``id_groups``: ``footprints``);
+    SetupError when it cannot be written."""
     import cv2
 
     W, H = frame_size(truths)
-    img = draw(counts(truths, cells), footprints(truths), W, H, title)
+    img = draw(counts(truths, cells), footprints(truths, id_groups), W, H, title)
 
     def write(tmp):
         if not cv2.imwrite(str(tmp), img):

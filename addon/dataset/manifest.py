@@ -38,8 +38,11 @@ def finish(out, cfg):
     (out / "manifest.json").unlink(missing_ok=True)
     views = [json.loads(view_path(out, v, ".json").read_text()) for v in range(cfg["views"])]
     cfg = {**cfg, "coverage": coverage.of_views(views, cells(cfg))}
+    from ..scene_file import validate
+
     coverage.write_figure(views, cells(cfg), out / "coverage.png",
-                          f"{cfg['scene']['name']}: {cfg['views']} {cfg['poses']} views, seed {cfg['seed']}")
+                          f"{cfg['scene']['name']}: {cfg['views']} {cfg['poses']} views, seed {cfg['seed']}",
+                          coverage.groups(validate(cfg["scene"], "dataset scene")))
     colmap.write_model(views, out / "colmap")
     bop.write_bop(views, out / "bop")
     (out / "opencv").mkdir(exist_ok=True)

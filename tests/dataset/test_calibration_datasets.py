@@ -97,13 +97,11 @@ def test_resume_and_shards_of_a_calibration_dataset(planned, tmp_path):
     assert run("verify", out).returncode == 0
 
 
+# each option's every bad value is in test_calibration_poses.py; here the command's answer to one of each
 @pytest.mark.parametrize("args,words", [
     (["--views", 3, "--poses", "calibration", "--max-tilt-deg", 90], "--max-tilt-deg must be at least 0 and below 90"),
-    (["--views", 3, "--poses", "calibration", "--cells", "0x6"], "--cells must be NXxNY with two positive integers"),
-    (["--views", 3, "--cells", "8x"], "--cells must be NXxNY"),
+    (["--views", 3, "--cells", "0x6"], "--cells must be NXxNY with two positive integers"),
     (["--views", 8000, "--poses", "calibration"], "calibration views under these limits"),
-    (["--views", 3, "--poses", "calibration", "--min-visible", 25], "the field allows no calibration view"),
-    (["--views", 3, "--poses", "calibration", "--cells", "700x2"], "no more than the frame's pixels"),
     (["--views", 3, "--seed", -1], "--seed must be an integer >= 0"),
 ])
 def test_bad_planner_options_one_line_exit_2_nothing_written(tmp_path, args, words):

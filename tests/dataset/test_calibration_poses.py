@@ -149,6 +149,7 @@ def test_plans_are_deterministic_prefixes_and_follow_the_seed():
     ({"cells": "8"}, "--cells must be NXxNY with two positive integers"),
     ({"cells": "eightxsix"}, "--cells must be NXxNY with two positive integers"),
     ({"cells": "100x100"}, f"--cells 100x100: at most {cp.MAX_CELLS} cells"),
+    ({"cells": "1x700"}, "no more than the frame's pixels along each axis"),
 ])
 def test_bad_planner_options_are_refused(kw, words):
     sc = scene_mod.load(ROOT / "tests" / "data" / "small-discs.json")

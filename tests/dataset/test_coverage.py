@@ -59,3 +59,24 @@ def test_figure_marks_empty_cells_and_outlines_the_union_of_the_views(tmp_path, 
                                         coverage.MARGIN_LEFT:coverage.MARGIN_LEFT + round(W * s)]
     assert changed[:, : round(W * s * 0.45)].sum() > 200 and changed[:, round(W * s * 0.5):].sum() == 0
     assert not (bare != img).any(axis=2)[: coverage.MARGIN_TOP].any()
+
+
+def test_a_field_of_boards_is_outlined_board_by_board():
+    from pathlib import Path
+
+    from dltlab import scene_file
+    from dltlab.core.frames import project_to_pixels
+
+    sc = scene_file.load(Path(__file__).resolve().parents[2] / "scenes" / "charuco-pair.json")
+    g = coverage.groups(sc)
+    assert [len(ids) for ids in g] == [35, 35] and not g[0] & g[1]
+    proj = project_to_pixels(sc.points, sc.iop, sc.eop, sc.width_px, sc.height_px, sc.pitch_mm, sc.dist)
+    t = truth([tuple(p) for p in proj.uv], list(proj.visible), sc.width_px, sc.height_px)
+    for k, target in enumerate(t["targets"]):
+        target["id"] = sc.ids[k]
+    one, per_board = coverage.footprints([t]), coverage.footprints([t], g)
+    assert len(one) == 1 and len(per_board) == 2
+    from dltlab.detect.occlusion import area
+    # the boards' hulls leave out the gap between the boards that the field's hull spans
+    assert area(per_board[0]) + area(per_board[1]) < area(one[0])
+    assert coverage.groups(scene_file.load(Path(__file__).resolve().parents[2] / "scenes" / "seed-exp1.json")) is None

@@ -84,21 +84,27 @@ MAX_BLUR_PX = 2.0
 STREAM = 0xCA1               # the seed's stream for this planner, apart from the others'
 
 
-def parse_cells(spec, width_px=None, height_px=None):
-    """(nx, ny) from 'NXxNY' (or a pair), at most MAX_CELLS and, given the frame, no more
-    cells than pixels along each axis; InputError naming a bad one."""
+def parse_cells(spec, width_px=None, height_px=None, what="--cells", text=True):
+    """(nx, ny) from 'NXxNY' (the command line; ``text`` False: only a pair of integers, as
+    dataset.json holds them) or a pair of integers, at most MAX_CELLS and, given the frame,
+    no more cells than pixels along each axis; InputError naming ``what`` and the bad value."""
+    bad = InputError(f"{what} must be NXxNY with two positive integers, e.g. 8x6; got {spec!r}")
+    if not text and not isinstance(spec, (list, tuple)):
+        raise bad
     if isinstance(spec, (list, tuple)):
+        if not all(isinstance(p, int) and not isinstance(p, bool) for p in spec):
+            raise bad
         parts = list(spec)
     else:
         parts = str(spec).lower().split("x")
     try:
         nx, ny = (int(p) for p in parts)
     except (TypeError, ValueError):
-        raise InputError(f"--cells must be NXxNY with two positive integers, e.g. 8x6; got {spec!r}") from None
+        raise bad from None
     if nx <= 0 or ny <= 0:
-        raise InputError(f"--cells must be NXxNY with two positive integers, e.g. 8x6; got {spec!r}")
+        raise bad
     if nx * ny > MAX_CELLS or (width_px is not None and (nx > width_px or ny > height_px)):
-        raise InputError(f"--cells {nx}x{ny}: at most {MAX_CELLS} cells, and no more than the frame's pixels "
+        raise InputError(f"{what} {nx}x{ny}: at most {MAX_CELLS} cells, and no more than the frame's pixels "
                          "along each axis")
     return nx, ny
 
@@ -119,13 +125,17 @@ def tilt_classes(max_tilt_deg):
     return out
 
 
+def unit_normals(sc):
+    """(N, 3): each target's normal (``Scene.target_normals``), of unit length."""
+    normals = sc.target_normals()
+    return normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+
 def field_frame(sc):
     """(c, e1, e2, n): the field's centre and axes (module docstring)."""
     P = sc.points
     c = P.mean(axis=0)
-    normals = sc.target_normals()
-    normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    n = normals.mean(axis=0)
+    n = unit_normals(sc).mean(axis=0)
     towards = sc.eop.centre - c
     if np.linalg.norm(n) < 0.1:      # normals that cancel: the plane's, towards the declared camera
         n = np.linalg.svd(P - c)[2][-1]
@@ -144,18 +154,15 @@ def field_frame(sc):
     return c, e1, e2, n
 
 
-def _axis_rotation(axis, angle):
-    a = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
 def candidate_rotation(e1, e2, n, tilt_rad, azimuth_rad, roll_rad):
     """R image to ground: frontal (image x, y, z = e1, e2, n), rolled about the axis, then
     tilted about the image axis at ``azimuth_rad`` from image x."""
+    from scipy.spatial.transform import Rotation
+
     R_front = np.column_stack([e1, e2, n])
-    return (R_front @ _axis_rotation([0, 0, 1], roll_rad)
-            @ _axis_rotation([math.cos(azimuth_rad), math.sin(azimuth_rad), 0.0], tilt_rad))
+    roll = Rotation.from_rotvec([0.0, 0.0, roll_rad])
+    tilt = Rotation.from_rotvec(tilt_rad * np.array([math.cos(azimuth_rad), math.sin(azimuth_rad), 0.0]))
+    return R_front @ (roll * tilt).as_matrix()
 
 
 def fill_distance(sc, c, e1, e2):
@@ -167,7 +174,7 @@ def fill_distance(sc, c, e1, e2):
 
 class Candidates:
     """Every candidate of a scene within the limits: ``eops``, ``cls`` (distance index,
-    tilt index), ``hist`` (candidates x cells: observations per cell), ``observed``."""
+    tilt index), ``hist`` (candidates x cells: observations per cell)."""
 
     def __init__(self, sc, cells, max_tilt_deg, min_visible, seed):
         nx, ny = cells
@@ -175,12 +182,11 @@ class Candidates:
         c, e1, e2, n = field_frame(sc)
         d_fill = fill_distance(sc, c, e1, e2)
         Kinv = np.linalg.inv(pixel_calibration_matrix(sc.iop, W, H, sc.pitch_mm))
-        normals = sc.target_normals()
-        normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = unit_normals(sc)
         rng = np.random.default_rng([seed, STREAM])
         tilts = tilt_classes(max_tilt_deg)
         self.n_tilt = len(tilts)
-        self.eops, cls, hist, self.observed = [], [], [], []
+        self.eops, cls, hist = [], [], []
         cos_facing = math.cos(math.radians(FACING_DEG))
         n_targets = len(sc.points)
         for di, dm in enumerate(DISTANCES):
@@ -208,7 +214,6 @@ class Candidates:
                             self.eops.append(eop)
                             cls.append((di, ti))
                             hist.append(cell_counts([uv[seen]], W, H, cells).ravel())
-                            self.observed.append(count)
         self.cls = np.array(cls, int).reshape(-1, 2)
         self.hist = np.array(hist, float).reshape(-1, nx * ny)
         self.order = rng.permutation(len(self.eops))     # ties: the earlier in this order

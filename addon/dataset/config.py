@@ -66,12 +66,10 @@ def settings(scene_path, views, kind, seed, min_visible, pose_options, vary_iop=
 
 
 def cells(cfg):
-    """(nx, ny): the dataset's coverage cells (``settings``); ValueError where dataset.json
+    """(nx, ny): the dataset's coverage cells (``settings``); InputError where dataset.json
     holds something else."""
-    nxy = tuple(cfg.get("cells", calibration_poses.CELLS))
-    if not (len(nxy) == 2 and all(isinstance(k, int) and k > 0 for k in nxy)):
-        raise ValueError(f"the settings' cells {cfg.get('cells')!r} are not two positive integers")
-    return nxy
+    return calibration_poses.parse_cells(cfg.get("cells", calibration_poses.CELLS), what="dataset.json's cells",
+                                         text=False)
 
 
 def view_intrinsics(sc, cfg, view):

@@ -13,6 +13,7 @@ from .. import __version__
 from ..atomic import write_json
 from ..formats import bop, colmap, opencv
 from . import coverage
+from .calibration_poses import parse_cells
 from .config import cells
 from .truth import check_view, image_suffix
 from .worker import JSON_FORMAT, view_path
@@ -122,9 +123,7 @@ def _check_coverage(out, manifest, truths, problems):
     if got is None:
         return
     try:
-        nxy = tuple(got["cells"])
-        if not (len(nxy) == 2 and all(isinstance(k, int) and k > 0 for k in nxy)):
-            raise ValueError(f"cells {got['cells']!r} are not two positive integers")
+        nxy = parse_cells(got["cells"], what="cells", text=False)
         want = coverage.of_views(truths, nxy)
         setting = cells(cfg)
     except (KeyError, TypeError, ValueError) as exc:

@@ -232,6 +232,12 @@ def grade(folder, size, passes, model, rms, K, d, std_i):
     return {"rms": rms, "coverage": cov, "projection": cal["projection"], "parameters": cal["parameters"]}
 
 
+def _px(x):
+    """A projection error: dltlab score gives none (null) where the calibrated lens folds
+    inside the frame, leaving part of it unimaged: the error there is unbounded."""
+    return "∞ (lens folds)" if x is None else f"{x:.4f}"
+
+
 def table(results):
     head = ("| lens | poses | views | passes | cells observed (true / detected) | min / median per cell | corners | "
             "OpenCV RMS px | frame max px | frame RMS px | covered max px | aligned: frame max px | "
@@ -242,8 +248,8 @@ def table(results):
         lines.append(f"| {lens} | {kind} | {n} | {passes} | {100 * r['coverage']['share']:.0f} % / "
                      f"{100 * r['detected']['share']:.0f} % | {r['coverage']['min_per_cell']} / "
                      f"{r['coverage']['median_per_cell']:g} | {r['corners']} | {r['rms']:.4f} | "
-                     f"{p['max_frame_px']:.4f} | {p['rms_frame_px']:.4f} | {p['max_covered_px']:.4f} | "
-                     f"{a['max_frame_px']:.4f} | {a['rms_frame_px']:.4f} |")
+                     f"{_px(p['max_frame_px'])} | {_px(p['rms_frame_px'])} | {_px(p['max_covered_px'])} | "
+                     f"{_px(a['max_frame_px'])} | {_px(a['rms_frame_px'])} |")
     return "\n".join(lines)
 
 
@@ -272,8 +278,8 @@ def tangential_table(results, counts):
             p = q["parameters"]["cx"]
             return f"{p['error']:+.4f} ({p['error_over_sigma']:.1f})"
         lines.append(f"| {lens} | {kind} | {n} | {passes} | {cx(r)} | {cx(z)} | "
-                     f"{r['projection']['max_frame_px']:.4f} | {z['projection']['max_frame_px']:.4f} | "
-                     f"{z['projection']['aligned']['max_frame_px']:.4f} |")
+                     f"{_px(r['projection']['max_frame_px'])} | {_px(z['projection']['max_frame_px'])} | "
+                     f"{_px(z['projection']['aligned']['max_frame_px'])} |")
     return "\n".join(lines)
 
 
@@ -304,8 +310,8 @@ def main(argv=None):
                                                                      tangential=lens != "ideal")
                     print(f"  {n:3d} views, {passes} pass{'es' if passes > 1 else ''}: cells "
                           f"{100 * r['coverage']['share']:.0f} % (detected {100 * r['detected']['share']:.0f} %), "
-                          f"frame max {r['projection']['max_frame_px']:.4f} px, aligned "
-                          f"{r['projection']['aligned']['max_frame_px']:.4f} px, OpenCV RMS {r['rms']:.4f} px",
+                          f"frame max {_px(r['projection']['max_frame_px'])} px, aligned "
+                          f"{_px(r['projection']['aligned']['max_frame_px'])} px, OpenCV RMS {r['rms']:.4f} px",
                           flush=True)
     t = table(results)
     ts = sigma_table(results)
@@ -326,7 +332,7 @@ def main(argv=None):
             key[f"{lens}_{label}_{counts[1]}_frame_max_px"] = r["projection"]["max_frame_px"]
             key[f"{lens}_{label}_{counts[1]}_aligned_frame_max_px"] = r["projection"]["aligned"]["max_frame_px"]
             key[f"{lens}_{label}_{counts[1]}_cells"] = r["coverage"]["share"]
-    print(" ".join(f"{k}={v:.4f}" for k, v in key.items()))
+    print(" ".join(f"{k}={'inf' if v is None else format(v, '.4f')}" for k, v in key.items()))
 
 
 if __name__ == "__main__":
